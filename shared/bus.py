@@ -1,0 +1,282 @@
+"""The one place that talks to Zenoh.
+
+A :class:`Bus` is a Zenoh session opened from a :class:`~tandem.config.BusConfig`, bound to a
+key prefix and to the name of the process that owns it. It publishes typed messages as msgpack
+(encoding ``application/msgpack``), decodes and validates everything it receives, counts what
+went through and what was rejected, and undeclares everything it declared when closed.
+
+Subscriber and queryable handlers run on Zenoh's threads: they must not block. Services hand
+the work to their own thread (see :class:`tandem.service.Service`).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Generic, TypeVar
+
+import zenoh
+
+from tandem.config import BusConfig
+from tandem.messages import ALIVE_KEY, Topic
+from tandem.schema import Message, MessageError
+
+ENCODING = zenoh.Encoding("application/msgpack")
+M = TypeVar("M", bound=Message)
+
+log = logging.getLogger("tandem.bus")
+
+
+class BusError(RuntimeError):
+    """The bus could not be opened or used."""
+
+
+@dataclass
+class BusCounters:
+    """Messages accepted, sent and rejected, per key, and the last error."""
+
+    received: dict[str, int] = field(default_factory=dict)
+    published: dict[str, int] = field(default_factory=dict)
+    errors: dict[str, int] = field(default_factory=dict)
+    last_error: str = ""
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+    _last_logged: dict[str, float] = field(default_factory=dict, repr=False)
+    _suppressed: dict[str, int] = field(default_factory=dict, repr=False)
+
+    def count(self, table: dict[str, int], key: str) -> None:
+        with self._lock:
+            table[key] = table.get(key, 0) + 1
+
+    def error(self, key: str, reason: str) -> None:
+        """Counts an error on ``key`` and logs it, at most once per second per key."""
+        line = f"{key}: {reason}"
+        now = time.monotonic()
+        with self._lock:
+            self.errors[key] = self.errors.get(key, 0) + 1
+            self.last_error = line
+            if now - self._last_logged.get(key, -1.0) < 1.0:
+                self._suppressed[key] = self._suppressed.get(key, 0) + 1
+                return
+            self._last_logged[key] = now
+            suppressed = self._suppressed.pop(key, 0)
+        more = f" ({suppressed} more on this key in the last second)" if suppressed else ""
+        log.warning("rejected %s%s", line, more)
+
+    def snapshot(self) -> tuple[dict[str, int], dict[str, int], dict[str, int], str]:
+        with self._lock:
+            return dict(self.received), dict(self.published), dict(self.errors), self.last_error
+
+
+class Publisher(Generic[M]):
+    """Publishes messages of one type on one key."""
+
+    def __init__(self, bus: Bus, topic: Topic[M], key: str) -> None:
+        self._bus = bus
+        self._type = topic.message
+        self._published = bus.counters.published
+        self.key = key
+        self._publisher = bus.session.declare_publisher(
+            key,
+            encoding=ENCODING,
+            congestion_control=(
+                zenoh.CongestionControl.DROP if topic.lossy else zenoh.CongestionControl.BLOCK
+            ),
+        )
+
+    def put(self, message: M) -> None:
+        """Validates, encodes and publishes ``message``; raises :class:`MessageError`."""
+        if type(message) is not self._type:
+            raise TypeError(f"{self.key} carries {self._type.__name__}, not {type(message)}")
+        self._publisher.put(message.encode())
+        self._published[self.key] = self._published.get(self.key, 0) + 1
+
+    def matched(self) -> bool:
+        """Whether some subscriber currently matches this key."""
+        return bool(self._publisher.matching_status.matching)
+
+    def undeclare(self) -> None:
+        self._publisher.undeclare()
+
+
+class Bus:
+    """A Zenoh session for one Tandem process.
+
+    Args:
+        name: Who owns the session (service name); used in logs and liveliness.
+        config: Bus configuration; read from the environment when omitted.
+        mode: ``client`` (default) or ``router``.
+        connect_timeout_s: How long to keep trying to reach a router [s].
+    """
+
+    def __init__(
+        self,
+        name: str,
+        config: BusConfig | None = None,
+        *,
+        mode: str = "client",
+        connect_timeout_s: float = 30.0,
+    ) -> None:
+        self.name = name
+        self.config = config or BusConfig.from_env()
+        self.counters = BusCounters()
+        self._declared: list[Any] = []
+        self.session = _open(self.config, mode, connect_timeout_s)
+
+    # --- keys -----------------------------------------------------------------------------
+
+    def key(self, topic: Topic[Any] | str, **parameters: str) -> str:
+        """Full key of a topic (or of a relative key), with the prefix."""
+        relative = topic.resolve(**parameters) if isinstance(topic, Topic) else topic
+        return f"{self.config.prefix}/{relative}"
+
+    def relative(self, key: str) -> str:
+        """A full key without the prefix."""
+        return key.removeprefix(self.config.prefix + "/")
+
+    # --- declarations ---------------------------------------------------------------------
+
+    def publisher(self, topic: Topic[M], **parameters: str) -> Publisher[M]:
+        """Declares a publisher of ``topic`` (parameters fill the key's ``{name}`` chunks)."""
+        publisher = Publisher(self, topic, self.key(topic, **parameters))
+        self._declared.append(publisher)
+        return publisher
+
+    def subscribe(
+        self, topic: Topic[M], handler: Callable[[M, str], None], **parameters: str
+    ) -> zenoh.Subscriber:
+        """Calls ``handler(message, key)`` for every valid message on ``topic``.
+
+        Invalid payloads are counted and logged with the key and field, and never reach the
+        handler. The handler runs on a Zenoh thread: it must return quickly.
+        """
+        decode = topic.message.decode
+        subscription_key = self.key(topic, **parameters)
+        exact = "*" not in subscription_key
+        received = self.counters.received
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            key = subscription_key if exact else str(sample.key_expr)
+            try:
+                message = decode(sample.payload.to_bytes())
+            except MessageError as error:
+                if sample.kind == zenoh.SampleKind.PUT:  # deletions carry no message
+                    self.counters.error(key, str(error))
+                return
+            received[key] = received.get(key, 0) + 1  # one subscriber's callbacks are serial
+            try:
+                handler(message, key)
+            except Exception as error:  # a handler bug must not kill Zenoh's thread
+                log.exception("handler for %s failed", key)
+                self.counters.error(key, f"handler failed: {type(error).__name__}: {error}")
+
+        subscriber = self.session.declare_subscriber(subscription_key, on_sample)
+        self._declared.append(subscriber)
+        return subscriber
+
+    def queryable(
+        self, topic: Topic[M], answer: Callable[[], M], **parameters: str
+    ) -> zenoh.Queryable:
+        """Answers queries on ``topic`` with ``answer()``, which must return quickly."""
+        key = self.key(topic, **parameters)
+
+        def on_query(query: zenoh.Query) -> None:
+            try:
+                payload = answer().encode()
+            except Exception as error:
+                self.counters.error(key, f"query failed: {type(error).__name__}: {error}")
+                query.reply_err(f"{type(error).__name__}: {error}".encode())
+                return
+            query.reply(key, payload, encoding=ENCODING)
+            self.counters.count(self.counters.published, key)
+
+        queryable = self.session.declare_queryable(key, on_query)
+        self._declared.append(queryable)
+        return queryable
+
+    def declare_alive(self) -> None:
+        """Declares the liveliness token ``<prefix>/alive/<name>``."""
+        token = self.session.liveliness().declare_token(
+            self.key(ALIVE_KEY.format(service=self.name))
+        )
+        self._declared.append(token)
+
+    # --- requests -------------------------------------------------------------------------
+
+    def query(
+        self, topic: Topic[M], timeout_s: float = 1.0, **parameters: str
+    ) -> list[tuple[str, M | MessageError]]:
+        """Queries ``topic``: one (key, message or error) per reply received in time."""
+        replies: list[tuple[str, M | MessageError]] = []
+        for reply in self.session.get(self.key(topic, **parameters), timeout=timeout_s):
+            if reply.ok is None:
+                error = reply.err.payload.to_bytes().decode("utf-8", "replace")
+                replies.append(("", MessageError(topic.message.__name__, "", error)))
+                continue
+            key = str(reply.ok.key_expr)
+            try:
+                replies.append((key, topic.message.decode(reply.ok.payload.to_bytes())))
+            except MessageError as error:
+                self.counters.error(key, str(error))
+                replies.append((key, error))
+        return replies
+
+    def alive(self, timeout_s: float = 1.0) -> list[str]:
+        """Names of the processes whose liveliness token is visible now, sorted."""
+        pattern = self.key(ALIVE_KEY.format(service="*"))
+        names = set()
+        for reply in self.session.liveliness().get(pattern, timeout=timeout_s):
+            if reply.ok is not None:
+                names.add(str(reply.ok.key_expr).rsplit("/", 1)[-1])
+        return sorted(names)
+
+    def watch_alive(self, handler: Callable[[str, bool], None]) -> zenoh.Subscriber:
+        """Calls ``handler(name, alive)`` whenever a liveliness token appears or vanishes."""
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            name = str(sample.key_expr).rsplit("/", 1)[-1]
+            handler(name, sample.kind == zenoh.SampleKind.PUT)
+
+        subscriber = self.session.liveliness().declare_subscriber(
+            self.key(ALIVE_KEY.format(service="*")), on_sample, history=True
+        )
+        self._declared.append(subscriber)
+        return subscriber
+
+    # --- lifetime -------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Undeclares everything this bus declared, then closes the session."""
+        while self._declared:
+            entity = self._declared.pop()
+            try:
+                entity.undeclare()
+            except zenoh.ZError as error:
+                log.debug("undeclare failed: %s", error)
+        self.session.close()
+
+    def __enter__(self) -> Bus:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+
+def _open(config: BusConfig, mode: str, connect_timeout_s: float) -> zenoh.Session:
+    """Opens a session, retrying while no router answers (clients fail at once otherwise)."""
+    zenoh_config = config.zenoh_config(mode)
+    deadline = time.monotonic() + connect_timeout_s
+    delay = 0.05
+    while True:
+        try:
+            return zenoh.open(zenoh_config)
+        except zenoh.ZError as error:
+            endpoints = ", ".join(config.connect if mode == "client" else config.listen)
+            if mode != "client" or time.monotonic() + delay > deadline:
+                raise BusError(f"cannot open a {mode} session on {endpoints}: {error}") from error
+            log.info("no router on %s yet; retrying", endpoints)
+            time.sleep(delay)
+            delay = min(delay * 2, 1.0)
+            zenoh_config = config.zenoh_config(mode)

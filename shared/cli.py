@@ -1,0 +1,162 @@
+"""The ``tandem`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from tandem.config import BusConfig, ConfigError
+from tandem.services import DEFAULT_TASK, LaunchOptions, find_service, service_names
+
+
+def _router(arguments: argparse.Namespace) -> int:
+    from tandem.router import run_router
+    from tandem.service import configure_logging
+
+    configure_logging()
+    return run_router(BusConfig.from_env())
+
+
+def _run(arguments: argparse.Namespace) -> int:
+    from tandem.service import run_service
+
+    return run_service(find_service(arguments.service).load(), arguments.options)
+
+
+def _up(arguments: argparse.Namespace) -> int:
+    from tandem.launcher import LaunchError, up
+
+    options = LaunchOptions(task=arguments.task, headless=arguments.headless, fresh=arguments.fresh)
+    try:
+        return up(options, BusConfig.from_env(), arguments.duration)
+    except LaunchError as error:
+        print(f"tandem up: {error}", file=sys.stderr)
+        return 1
+
+
+def _status(arguments: argparse.Namespace) -> int:
+    from tandem.status import collect_status, format_status
+
+    report = collect_status(BusConfig.from_env(), arguments.timeout)
+    print(json.dumps(report, indent=2) if arguments.json else format_status(report))
+    return 0
+
+
+def _inject_gesture(arguments: argparse.Namespace) -> int:
+    from tandem.inject import inject_gesture
+
+    return inject_gesture(
+        BusConfig.from_env(), arguments.label, arguments.confidence, arguments.wearer
+    )
+
+
+def _inject_imu(arguments: argparse.Namespace) -> int:
+    from tandem.inject import inject_imu
+
+    return inject_imu(BusConfig.from_env(), arguments.file, arguments.rate, arguments.wearer)
+
+
+def _bench_bus(arguments: argparse.Namespace) -> int:
+    from tandem.bench.bus import format_report, run_bus_benchmark
+
+    report = run_bus_benchmark(arguments.count, arguments.size)
+    print(json.dumps(report, indent=2) if arguments.json else format_report(report))
+    return 0
+
+
+def _bench_planner(arguments: argparse.Namespace) -> int:
+    from tandem.planner.bench import format_report, run_benchmark
+
+    report = run_benchmark()
+    print(json.dumps(report, indent=2) if arguments.json else format_report(report))
+    return 0
+
+
+def _compose(arguments: argparse.Namespace) -> int:
+    from tandem.compose import check_compose, write_compose
+
+    if arguments.check:
+        problems = check_compose(arguments.file)
+        for problem in problems:
+            print(f"{arguments.file}: {problem}", file=sys.stderr)
+        return 1 if problems else 0
+    write_compose(arguments.file)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of every ``tandem`` command."""
+    from tandem.planner.cli import register as register_graph
+
+    parser = argparse.ArgumentParser(
+        prog="tandem", description="Adaptive human-robot cooperation for assembly."
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    router = commands.add_parser("router", help="run a Zenoh router for the cell")
+    router.set_defaults(handler=_router)
+
+    run = commands.add_parser("run", help="run one service in the foreground")
+    run.add_argument("service", choices=service_names())
+    run.add_argument("options", nargs=argparse.REMAINDER, help="the service's own options")
+    run.set_defaults(handler=_run)
+
+    up = commands.add_parser("up", help="start the router and every service")
+    up.add_argument("--task", default=DEFAULT_TASK, help="task file for the planner")
+    up.add_argument("--headless", action="store_true", help="no viewer windows")
+    up.add_argument("--fresh", action="store_true", help="start the task over")
+    up.add_argument("--duration", type=float, help="stop after this many seconds")
+    up.set_defaults(handler=_up)
+
+    status = commands.add_parser("status", help="which services are alive, and their status")
+    status.add_argument("--json", action="store_true")
+    status.add_argument("--timeout", type=float, default=1.0, help="query timeout [s]")
+    status.set_defaults(handler=_status)
+
+    inject = commands.add_parser("inject", help="test publishers").add_subparsers(
+        dest="what", required=True, metavar="WHAT"
+    )
+    gesture = inject.add_parser("gesture", help="publish one recognised gesture")
+    gesture.add_argument("label")
+    gesture.add_argument("--confidence", type=float, default=1.0)
+    gesture.add_argument("--wearer", default="injector")
+    gesture.set_defaults(handler=_inject_gesture)
+    imu = inject.add_parser("imu", help="stream an accelerometer recording")
+    imu.add_argument("file")
+    imu.add_argument("--rate", type=float, help="sample rate [Hz] (default: the file's)")
+    imu.add_argument("--wearer", default="injector")
+    imu.set_defaults(handler=_inject_imu)
+
+    bench = commands.add_parser("bench", help="benchmarks").add_subparsers(
+        dest="what", required=True, metavar="WHAT"
+    )
+    bench_bus = bench.add_parser("bus", help="latency and throughput through the router")
+    bench_bus.add_argument("--json", action="store_true")
+    bench_bus.add_argument("--count", type=int, default=100_000, help="throughput messages")
+    bench_bus.add_argument("--size", type=int, default=200, help="message size [bytes]")
+    bench_bus.set_defaults(handler=_bench_bus)
+    bench_planner = bench.add_parser("planner", help="load, plan and update times")
+    bench_planner.add_argument("--json", action="store_true")
+    bench_planner.set_defaults(handler=_bench_planner)
+
+    compose = commands.add_parser("compose", help="write or check compose.yaml")
+    compose.add_argument("--file", default="compose.yaml")
+    compose.add_argument("--check", action="store_true", help="compare instead of writing")
+    compose.set_defaults(handler=_compose)
+
+    register_graph(commands)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``tandem``."""
+    arguments = build_parser().parse_args(argv)
+    try:
+        return arguments.handler(arguments)
+    except ConfigError as error:
+        print(f"tandem: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130

@@ -1,0 +1,416 @@
+"""The message contracts: every message type and every key, in one place.
+
+``docs/messages.md`` is the human-readable reference of this module; a test keeps the two in
+step. Keys are relative to the bus prefix (default ``tandem``); ``{name}`` chunks are filled in
+by the publisher (``wearable/{wearer}/imu``) and are wildcards for subscribers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Annotated, Generic, Literal, TypeVar
+
+from tandem.schema import SCHEMA_VERSION, Bounds, MaxItems, Message, MessageError
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "TOPICS",
+    "BackendDescription",
+    "BenchProbe",
+    "Gesture",
+    "ImuBatch",
+    "JointCommand",
+    "JointLimits",
+    "JointState",
+    "Message",
+    "MessageError",
+    "NextAction",
+    "ObjectPose",
+    "PlannerState",
+    "RobotCommand",
+    "RobotFeedback",
+    "ServiceStatus",
+    "Suggestion",
+    "Topic",
+    "WorldObjects",
+]
+
+Probability = Annotated[float, Bounds(0.0, 1.0)]
+Seconds = Annotated[float, Bounds(0.0)]
+Vector3 = tuple[float, float, float]
+Quaternion = tuple[float, float, float, float]
+
+MAX_IMU_SAMPLES = 1024
+MAX_JOINTS = 64
+
+
+# --- wearable -> har ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class ImuBatch(Message):
+    """A batch of wrist acceleration samples from one wearable.
+
+    Attributes:
+        wearer: Who wears the sensor.
+        rate_hz: Nominal sample rate [Hz].
+        stamps: Sample times [s], increasing.
+        acceleration: One (ax, ay, az) per stamp [m/s^2], in the sensor frame.
+        seq: Batch counter of this wearable, starting at 0.
+    """
+
+    wearer: str
+    rate_hz: Annotated[float, Bounds(1.0, 10_000.0)]
+    stamps: Annotated[tuple[float, ...], MaxItems(MAX_IMU_SAMPLES)]
+    acceleration: Annotated[tuple[Vector3, ...], MaxItems(MAX_IMU_SAMPLES)]
+    seq: Annotated[int, Bounds(0)] = 0
+
+    def invariant(self) -> tuple[str, str] | None:
+        if len(self.acceleration) != len(self.stamps):
+            return "acceleration", f"{len(self.acceleration)} samples for {len(self.stamps)} stamps"
+        if any(later <= earlier for earlier, later in zip(self.stamps, self.stamps[1:])):
+            return "stamps", "must be strictly increasing"
+        return None
+
+
+# --- har -> planner -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Gesture(Message):
+    """A recognised human gesture.
+
+    Attributes:
+        label: Gesture label (``pick_up``, ``put_down``, ``screwing``, ...).
+        confidence: Recogniser confidence in [0, 1].
+        t_start: Start of the gesture [s, wearable clock].
+        t_end: End of the gesture [s, wearable clock].
+        wearer: Who performed it.
+        seq: Event counter of the publisher, so a consumer can drop repeats.
+        source: Publishing process (``har`` or ``inject``).
+    """
+
+    label: str
+    confidence: Probability
+    t_start: float
+    t_end: float
+    wearer: str
+    seq: Annotated[int, Bounds(0)]
+    source: str = "har"
+
+    def invariant(self) -> tuple[str, str] | None:
+        if self.t_end < self.t_start:
+            return "t_end", f"{self.t_end} is before t_start {self.t_start}"
+        return None
+
+
+# --- planner -> all -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class NextAction(Message):
+    """An action the plan asks for next: who, what, and for which hyperarc."""
+
+    agent: str
+    action: str
+    hyperarc: str
+
+
+@dataclass(frozen=True, slots=True)
+class PlannerState(Message):
+    """The cooperation state, published on every change and answered on query.
+
+    Attributes:
+        task: Task name.
+        seq: State counter, incremented on every change.
+        solved: Whether the root node is solved.
+        mode: ``normal``, ``null`` (last event out of context), ``ambiguous`` or ``stuck``.
+        remaining_cost: Cost of the cheapest completion (0 when solved; -1 when stuck).
+        plan: Hyperarcs of the cheapest completion, in executable order.
+        next: Actions the plan asks for now.
+        hypotheses: Number of states consistent with the events (1 unless ambiguous).
+        nodes: Node name -> label (``solved``, ``consumed``, ``unsolved``).
+        hyperarcs: Hyperarc name -> label (``active``, ``done``, ``blocked``, ``inactive``).
+        reason: Why the mode is what it is (empty in normal mode).
+    """
+
+    task: str
+    seq: Annotated[int, Bounds(0)]
+    solved: bool
+    mode: Literal["normal", "null", "ambiguous", "stuck"]
+    remaining_cost: float
+    plan: tuple[str, ...]
+    next: tuple[NextAction, ...]
+    hypotheses: Annotated[int, Bounds(0)]
+    nodes: dict[str, str]
+    hyperarcs: dict[str, str]
+    reason: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class Suggestion(Message):
+    """What the human is asked to do next (empty when it is the robot's turn)."""
+
+    seq: Annotated[int, Bounds(0)]
+    actions: tuple[NextAction, ...]
+    text: str
+
+
+# --- planner <-> controller -----------------------------------------------------------------
+
+CommandName = Literal["initialise", "stop", "position", "grasp", "leave", "handover", "hold"]
+
+
+@dataclass(frozen=True, slots=True)
+class RobotCommand(Message):
+    """A high-level command for the controller.
+
+    Attributes:
+        id: Unique command id, echoed in every feedback message.
+        command: One of the paper's commands.
+        arm: ``left``, ``right`` or ``both`` (an object held with both hands).
+        object: Object to grasp, hand over or move (from the backend's description).
+        pose: Named target pose (from the backend's description or the task file).
+        target: Explicit target pose (x, y, z [m], qw, qx, qy, qz) in the world frame.
+        timeout_s: Give up after this long [s]; ``None`` for the controller's default.
+    """
+
+    id: str
+    command: CommandName
+    arm: Literal["left", "right", "both"]
+    object: str | None = None
+    pose: str | None = None
+    target: tuple[float, float, float, float, float, float, float] | None = None
+    timeout_s: Annotated[float, Bounds(0.0, 3600.0)] | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class RobotFeedback(Message):
+    """Progress of a robot command.
+
+    Attributes:
+        id: The command's id.
+        status: ``accepted``, ``running``, ``succeeded``, ``failed`` or ``cancelled``.
+        reason: Why it failed or was cancelled.
+        stamp: Time of the report [s, backend clock].
+    """
+
+    id: str
+    status: Literal["accepted", "running", "succeeded", "failed", "cancelled"]
+    reason: str = ""
+    stamp: float = 0.0
+
+
+# --- controller <-> backend -----------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class JointCommand(Message):
+    """Joint velocity set-points for the backend.
+
+    Attributes:
+        stamp: Time of the joint state the command was computed from [s, backend clock].
+        names: Joint names.
+        velocities: One velocity per name [rad/s].
+        grippers: Gripper name -> closure in [0 = open, 1 = closed].
+    """
+
+    stamp: float
+    names: Annotated[tuple[str, ...], MaxItems(MAX_JOINTS)]
+    velocities: Annotated[tuple[float, ...], MaxItems(MAX_JOINTS)]
+    grippers: Annotated[dict[str, Probability], MaxItems(8)] = field(default_factory=dict)
+
+    def invariant(self) -> tuple[str, str] | None:
+        return _same_length(self, "velocities")
+
+
+@dataclass(frozen=True, slots=True)
+class JointState(Message):
+    """Measured joint state from the backend.
+
+    Attributes:
+        stamp: Backend time [s].
+        names: Joint names.
+        positions: One position per name [rad].
+        velocities: One velocity per name [rad/s].
+        grippers: Gripper name -> measured closure in [0, 1].
+    """
+
+    stamp: float
+    names: Annotated[tuple[str, ...], MaxItems(MAX_JOINTS)]
+    positions: Annotated[tuple[float, ...], MaxItems(MAX_JOINTS)]
+    velocities: Annotated[tuple[float, ...], MaxItems(MAX_JOINTS)]
+    grippers: Annotated[dict[str, Probability], MaxItems(8)] = field(default_factory=dict)
+
+    def invariant(self) -> tuple[str, str] | None:
+        return _same_length(self, "positions") or _same_length(self, "velocities")
+
+
+def _same_length(message: JointCommand | JointState, name: str) -> tuple[str, str] | None:
+    values = getattr(message, name)
+    if len(values) != len(message.names):
+        return name, f"{len(values)} values for {len(message.names)} names"
+    if len(set(message.names)) != len(message.names):
+        return "names", "duplicate joint name"
+    return None
+
+
+@dataclass(frozen=True, slots=True)
+class ObjectPose(Message):
+    """Pose of one object of the work cell.
+
+    Attributes:
+        name: Object name.
+        position: (x, y, z) [m] in the world frame.
+        orientation: (qw, qx, qy, qz).
+        held_by: Gripper or hand holding it, if any.
+    """
+
+    name: str
+    position: Vector3
+    orientation: Quaternion
+    held_by: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class WorldObjects(Message):
+    """Poses of the objects of the work cell, from the backend."""
+
+    stamp: float
+    objects: Annotated[tuple[ObjectPose, ...], MaxItems(256)]
+
+
+@dataclass(frozen=True, slots=True)
+class JointLimits(Message):
+    """Limits of one joint: position [rad], velocity [rad/s]."""
+
+    name: str
+    lower: float
+    upper: float
+    velocity: Annotated[float, Bounds(0.0)]
+
+
+@dataclass(frozen=True, slots=True)
+class BackendDescription(Message):
+    """What a robot backend offers, answered on ``backend/describe``.
+
+    Attributes:
+        backend: Backend name (``mujoco``, ``kinematic``, ...).
+        joints: Commandable joints and their limits.
+        grippers: Gripper names.
+        frames: Frames the backend reports or accepts poses in.
+        objects: Object names.
+        named_poses: Pose name -> (x, y, z [m], qw, qx, qy, qz) in the world frame.
+    """
+
+    backend: str
+    joints: Annotated[tuple[JointLimits, ...], MaxItems(MAX_JOINTS)]
+    grippers: tuple[str, ...]
+    frames: tuple[str, ...]
+    objects: tuple[str, ...]
+    named_poses: dict[str, tuple[float, float, float, float, float, float, float]]
+
+
+# --- every service --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class ServiceStatus(Message):
+    """A service's answer on ``<service>/status``.
+
+    Attributes:
+        service: Service name.
+        pid: Process id.
+        uptime_s: Time since the service started [s].
+        received: Key -> messages accepted.
+        published: Key -> messages sent.
+        errors: Key -> messages rejected (bad payloads, failed handlers).
+        last_error: The most recent error, with key and field.
+        health: Service-specific health fields.
+    """
+
+    service: str
+    pid: Annotated[int, Bounds(0)]
+    uptime_s: Seconds
+    received: dict[str, int]
+    published: dict[str, int]
+    errors: dict[str, int]
+    last_error: str
+    health: dict[str, str | float | bool | None] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, slots=True)
+class BenchProbe(Message):
+    """A timestamped filler message for ``tandem bench bus``."""
+
+    seq: Annotated[int, Bounds(0)]
+    sent_ns: Annotated[int, Bounds(0)]
+    filler: str
+
+
+# --- the key table --------------------------------------------------------------------------
+
+M = TypeVar("M", bound=Message)
+
+
+@dataclass(frozen=True)
+class Topic(Generic[M]):
+    """A key and the message type carried on it.
+
+    Attributes:
+        key: Key relative to the prefix; ``{name}`` chunks are parameters.
+        message: Message type.
+        kind: ``pub`` (publish/subscribe) or ``query`` (queryable answering with ``message``).
+        source: Service that publishes or answers.
+        rate: Expected rate, for the documentation.
+        lossy: A stream where only the newest sample matters: under congestion, samples are
+            dropped instead of blocking the publisher.
+    """
+
+    key: str
+    message: type[M]
+    kind: Literal["pub", "query"]
+    source: str
+    rate: str
+    lossy: bool = False
+
+    def resolve(self, **parameters: str) -> str:
+        """The key with its parameters filled in; missing ones become ``*``."""
+        chunks = []
+        for chunk in self.key.split("/"):
+            if chunk.startswith("{") and chunk.endswith("}"):
+                value = parameters.get(chunk[1:-1], "*")
+                if value != "*" and (not value or "/" in value or "*" in value):
+                    raise ValueError(f"{self.key}: bad value {value!r} for {chunk}")
+                chunks.append(value)
+            else:
+                chunks.append(chunk)
+        return "/".join(chunks)
+
+
+class TOPICS:
+    """Every key of the system (relative to the prefix)."""
+
+    imu = Topic("wearable/{wearer}/imu", ImuBatch, "pub", "wearable", "batches at 10-50 Hz")
+    gesture = Topic("har/gesture", Gesture, "pub", "har", "one per recognised gesture")
+    planner_state = Topic("planner/state", PlannerState, "pub", "planner", "on change")
+    planner_state_query = Topic("planner/state", PlannerState, "query", "planner", "on demand")
+    suggestion = Topic("planner/suggestion", Suggestion, "pub", "planner", "on change")
+    robot_command = Topic("robot/command", RobotCommand, "pub", "planner", "per plan step")
+    robot_feedback = Topic("robot/feedback", RobotFeedback, "pub", "controller", "per change")
+    joint_command = Topic(
+        "robot/joint_command", JointCommand, "pub", "controller", ">= 500 Hz", lossy=True
+    )
+    joint_state = Topic("robot/joint_state", JointState, "pub", "backend", ">= 200 Hz", lossy=True)
+    world_objects = Topic("world/objects", WorldObjects, "pub", "backend", "30 Hz", lossy=True)
+    describe = Topic("backend/describe", BackendDescription, "query", "backend", "on demand")
+    status = Topic("{service}/status", ServiceStatus, "query", "every service", "on demand")
+    bench = Topic("bench/probe", BenchProbe, "pub", "bench", "as fast as possible")
+
+    @classmethod
+    def all(cls) -> tuple[Topic[Message], ...]:
+        """Every topic, in declaration order."""
+        return tuple(value for value in vars(cls).values() if isinstance(value, Topic))
+
+
+ALIVE_KEY = "alive/{service}"

@@ -1,0 +1,33 @@
+"""``tandem router``: a Zenoh router for a work cell, in-process with zenoh-python."""
+
+from __future__ import annotations
+
+import logging
+import signal
+import threading
+
+from tandem.bus import Bus, BusError
+from tandem.config import BusConfig, ConfigError
+
+log = logging.getLogger("tandem.router")
+
+
+def run_router(config: BusConfig) -> int:
+    """Serves as a router on ``config.listen`` until SIGINT/SIGTERM; returns the exit code."""
+    stopping = threading.Event()
+    previous = {
+        number: signal.signal(number, lambda *_: stopping.set())
+        for number in (signal.SIGINT, signal.SIGTERM)
+    }
+    try:
+        with Bus("router", config, mode="router"):
+            log.info("router listening on %s", ", ".join(config.listen))
+            stopping.wait()
+    except (BusError, ConfigError) as error:
+        log.error("router: %s", error)
+        return 1
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+    log.info("router stopped")
+    return 0

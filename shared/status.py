@@ -1,0 +1,45 @@
+"""``tandem status``: which services are alive, and what they say about themselves."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from tandem.bus import Bus
+from tandem.config import BusConfig
+from tandem.messages import TOPICS, ServiceStatus
+from tandem.services import service_names
+
+
+def collect_status(config: BusConfig, timeout_s: float = 1.0) -> dict[str, Any]:
+    """``{"services": [{"name", "alive", ...status fields}]}`` for every known or alive one."""
+    with Bus("status", config, connect_timeout_s=timeout_s) as bus:
+        alive = set(bus.alive(timeout_s)) - {"status"}
+        replies: dict[str, dict[str, Any]] = {}
+        for key, reply in bus.query(TOPICS.status, timeout_s, service="*"):
+            name = bus.relative(key).split("/", 1)[0]
+            if isinstance(reply, ServiceStatus):
+                replies[name] = reply.to_dict()
+            else:
+                replies[name] = {"error": str(reply)}
+    services = []
+    for name in sorted(set(service_names()) | alive | replies.keys()):
+        entry: dict[str, Any] = {"name": name, "alive": name in alive}
+        entry.update({key: value for key, value in replies.get(name, {}).items() if key != "service"})
+        services.append(entry)
+    return {"services": services}
+
+
+def format_status(report: dict[str, Any]) -> str:
+    """A table a person reads: one line per service."""
+    lines = []
+    for entry in report["services"]:
+        state = "alive" if entry["alive"] else "absent"
+        details = ""
+        if "uptime_s" in entry:
+            received = sum(entry["received"].values())
+            errors = sum(entry["errors"].values())
+            details = f"up {entry['uptime_s']:.1f} s, {received} received, {errors} errors"
+            if entry["last_error"]:
+                details += f" (last: {entry['last_error']})"
+        lines.append(f"{entry['name']:<12} {state:<7} {details}".rstrip())
+    return "\n".join(lines)

@@ -1,0 +1,175 @@
+"""The bus against a real router and real processes on loopback."""
+
+from __future__ import annotations
+
+import signal
+import threading
+import time
+
+import msgpack
+import pytest
+from conftest import ROOT, Router, wait_for
+
+from tandem.bus import Bus, BusError
+from tandem.config import BusConfig
+from tandem.messages import TOPICS, Gesture, ServiceStatus, Suggestion
+
+ECHO = str(ROOT / "tests" / "support" / "echo_service.py")
+
+
+def gesture(label: str = "pick_up", seq: int = 1) -> Gesture:
+    return Gesture(label=label, confidence=0.9, t_start=1.0, t_end=2.0, wearer="w", seq=seq)
+
+
+@pytest.fixture
+def echo(router: Router):
+    """The echo service running in its own process, once it is alive."""
+    process = router.spawn(ECHO)
+    with Bus("probe", router.config) as bus:
+        assert wait_for(lambda: "echo" in bus.alive(0.5), 15.0), "echo service did not come up"
+    yield process
+    if process.poll() is None:
+        process.kill()
+        process.wait()
+
+
+def status_of(bus: Bus, service: str) -> ServiceStatus:
+    replies = bus.query(TOPICS.status, 2.0, service=service)
+    assert len(replies) == 1, replies
+    reply = replies[0][1]
+    assert isinstance(reply, ServiceStatus), reply
+    return reply
+
+
+def test_publish_subscribe_across_processes(router: Router, echo) -> None:
+    received: list[Suggestion] = []
+    with Bus("test", router.config) as bus:
+        bus.subscribe(TOPICS.suggestion, lambda message, key: received.append(message))
+        publisher = bus.publisher(TOPICS.gesture)
+        assert wait_for(publisher.matched)
+        for seq, label in enumerate(["pick_up", "put_down", "screwing"], start=1):
+            publisher.put(gesture(label, seq))
+        assert wait_for(lambda: len(received) == 3)
+        assert [message.text for message in received] == ["pick_up", "put_down", "screwing"]
+        status = status_of(bus, "echo")
+        assert status.health["seen"] == 3
+        assert status.received[f"{router.config.prefix}/har/gesture"] == 3
+        assert status.errors == {}
+
+
+def test_bad_payloads_are_counted_and_change_nothing(router: Router, echo) -> None:
+    key = f"{router.config.prefix}/har/gesture"
+    valid = gesture().to_dict() | {"v": 1}
+    bad_payloads = [
+        b"\xc1\xff not msgpack",
+        msgpack.packb([1, 2, 3]),
+        msgpack.packb(valid | {"confidence": float("nan")}),
+        msgpack.packb(valid | {"confidence": "high"}),
+        msgpack.packb(valid | {"label": "x" * 100_000}),
+        msgpack.packb(valid | {"unexpected": 1}),
+        msgpack.packb({k: v for k, v in valid.items() if k != "label"}),
+        msgpack.packb(valid | {"v": 99}),
+    ]
+    with Bus("test", router.config) as bus:
+        raw = bus.session.declare_publisher(key)
+        assert wait_for(lambda: raw.matching_status.matching)
+        for payload in bad_payloads:
+            raw.put(payload)
+        assert wait_for(lambda: sum(status_of(bus, "echo").errors.values()) == len(bad_payloads))
+        status = status_of(bus, "echo")
+        assert status.health["seen"] == 0
+        assert status.errors == {key: len(bad_payloads)}
+        assert status.last_error.startswith(f"{key}: Gesture.v:")
+        # still serving: a valid message goes through after the bad ones
+        bus.publisher(TOPICS.gesture).put(gesture())
+        assert wait_for(lambda: status_of(bus, "echo").health["seen"] == 1)
+        raw.undeclare()
+    assert echo.poll() is None
+
+
+def test_bad_payload_errors_name_the_field(router: Router, echo) -> None:
+    key = f"{router.config.prefix}/har/gesture"
+    payload = msgpack.packb(gesture().to_dict() | {"v": 1, "confidence": float("inf")})
+    with Bus("test", router.config) as bus:
+        raw = bus.session.declare_publisher(key)
+        assert wait_for(lambda: raw.matching_status.matching)
+        raw.put(payload)
+        assert wait_for(lambda: status_of(bus, "echo").last_error != "")
+        assert status_of(bus, "echo").last_error == (
+            f"{key}: Gesture.confidence: must be finite, got inf"
+        )
+        raw.undeclare()
+    echo.terminate()
+    stderr = echo.communicate(timeout=10)[1]
+    assert "Gesture.confidence: must be finite" in stderr
+
+
+def test_query_times_out_without_answer(router: Router) -> None:
+    with Bus("test", router.config) as bus:
+        started = time.monotonic()
+        assert bus.query(TOPICS.status, 0.3, service="nobody") == []
+        assert time.monotonic() - started < 2.0
+
+
+def test_liveliness_is_lost_on_sigkill(router: Router, echo) -> None:
+    gone = threading.Event()
+    with Bus("test", router.config) as bus:
+        bus.watch_alive(lambda name, alive: gone.set() if name == "echo" and not alive else None)
+        echo.send_signal(signal.SIGKILL)
+        killed = time.monotonic()
+        assert gone.wait(2.0), "liveliness token of a killed process stayed"
+        assert time.monotonic() - killed < 1.0
+        assert "echo" not in bus.alive(0.5)
+
+
+def test_sigterm_shuts_down_cleanly(router: Router, echo) -> None:
+    echo.send_signal(signal.SIGTERM)
+    started = time.monotonic()
+    assert echo.wait(timeout=5) == 0
+    assert time.monotonic() - started < 3.0
+    assert "echo stopped" in echo.communicate()[1]
+
+
+def test_sigint_shuts_down_cleanly(router: Router, echo) -> None:
+    echo.send_signal(signal.SIGINT)
+    assert echo.wait(timeout=5) == 0
+
+
+def test_prefix_separates_work_cells(router: Router, echo) -> None:
+    other = BusConfig(connect=router.config.connect, prefix="othercell")
+    with Bus("test", other) as bus:
+        publisher = bus.publisher(TOPICS.gesture)
+        publisher.put(gesture())
+        assert bus.alive(0.5) == []
+    with Bus("test", router.config) as bus:
+        time.sleep(0.2)
+        assert status_of(bus, "echo").health["seen"] == 0
+
+
+def test_publisher_refuses_invalid_messages(router: Router) -> None:
+    with Bus("test", router.config) as bus:
+        publisher = bus.publisher(TOPICS.gesture)
+        with pytest.raises(ValueError, match=r"Gesture.confidence: 1.5 is outside"):
+            publisher.put(
+                Gesture(label="x", confidence=1.5, t_start=0, t_end=1, wearer="w", seq=0)
+            )
+        assert bus.counters.published == {}
+
+
+def test_client_without_router_fails_clearly() -> None:
+    config = BusConfig(connect=("tcp/127.0.0.1:9",))
+    with pytest.raises(BusError, match=r"cannot open a client session on tcp/127.0.0.1:9"):
+        Bus("test", config, connect_timeout_s=0.2)
+
+
+def test_zenoh_sessions_use_msgpack_encoding(router: Router) -> None:
+    encodings: list[str] = []
+    with Bus("test", router.config) as bus:
+        raw = bus.session.declare_subscriber(
+            bus.key(TOPICS.gesture), lambda sample: encodings.append(str(sample.encoding))
+        )
+        publisher = bus.publisher(TOPICS.gesture)
+        assert wait_for(publisher.matched)
+        publisher.put(gesture())
+        assert wait_for(lambda: encodings == ["application/msgpack"])
+        raw.undeclare()
