@@ -77,11 +77,12 @@ class Supervisor:
     ) -> None:
         self.router = Child("router", router)
         self.services = [Child(name, argv) for name, argv in services]
+        self.service_names = [child.name for child in self.services]
         self.config = config
         self.output = output or sys.stdout
         self._stopping = threading.Event()
         self._write_lock = threading.Lock()
-        self._width = max(len(child.name) for child in [self.router, *self.services])
+        self._width = max(len(name) for name in ["launcher", "router", *self.service_names])
 
     def say(self, name: str, line: str) -> None:
         """Writes one line with the child's name in front."""

@@ -8,6 +8,7 @@ by the publisher (``wearable/{wearer}/imu``) and are wildcards for subscribers.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import pairwise
 from typing import Annotated, Generic, Literal, TypeVar
 
 from tandem.schema import SCHEMA_VERSION, Bounds, MaxItems, Message, MessageError
@@ -68,7 +69,7 @@ class ImuBatch(Message):
     def invariant(self) -> tuple[str, str] | None:
         if len(self.acceleration) != len(self.stamps):
             return "acceleration", f"{len(self.acceleration)} samples for {len(self.stamps)} stamps"
-        if any(later <= earlier for earlier, later in zip(self.stamps, self.stamps[1:])):
+        if any(later <= earlier for earlier, later in pairwise(self.stamps)):
             return "stamps", "must be strictly increasing"
         return None
 
@@ -109,7 +110,13 @@ class Gesture(Message):
 
 @dataclass(frozen=True, slots=True)
 class NextAction(Message):
-    """An action the plan asks for next: who, what, and for which hyperarc."""
+    """An action the plan asks for next.
+
+    Attributes:
+        agent: Who is to act (an agent of the task file).
+        action: The action's name in the task file.
+        hyperarc: The hyperarc the action belongs to.
+    """
 
     agent: str
     action: str
@@ -149,7 +156,13 @@ class PlannerState(Message):
 
 @dataclass(frozen=True, slots=True)
 class Suggestion(Message):
-    """What the human is asked to do next (empty when it is the robot's turn)."""
+    """What the human is asked to do next.
+
+    Attributes:
+        seq: Counter, incremented on every new suggestion.
+        actions: Human actions the plan allows now (empty when it is the robot's turn).
+        text: The same for a person to read.
+    """
 
     seq: Annotated[int, Bounds(0)]
     actions: tuple[NextAction, ...]
@@ -274,7 +287,12 @@ class ObjectPose(Message):
 
 @dataclass(frozen=True, slots=True)
 class WorldObjects(Message):
-    """Poses of the objects of the work cell, from the backend."""
+    """Poses of the objects of the work cell, from the backend.
+
+    Attributes:
+        stamp: Backend time [s].
+        objects: One pose per object.
+    """
 
     stamp: float
     objects: Annotated[tuple[ObjectPose, ...], MaxItems(256)]
@@ -282,7 +300,14 @@ class WorldObjects(Message):
 
 @dataclass(frozen=True, slots=True)
 class JointLimits(Message):
-    """Limits of one joint: position [rad], velocity [rad/s]."""
+    """Limits of one joint.
+
+    Attributes:
+        name: Joint name.
+        lower: Lower position limit [rad].
+        upper: Upper position limit [rad].
+        velocity: Velocity limit [rad/s].
+    """
 
     name: str
     lower: float
@@ -341,7 +366,13 @@ class ServiceStatus(Message):
 
 @dataclass(frozen=True, slots=True)
 class BenchProbe(Message):
-    """A timestamped filler message for ``tandem bench bus``."""
+    """A timestamped filler message for ``tandem bench bus``.
+
+    Attributes:
+        seq: Message counter.
+        sent_ns: Sender's monotonic clock at sending [ns] (same host only).
+        filler: Padding to the message size under test.
+    """
 
     seq: Annotated[int, Bounds(0)]
     sent_ns: Annotated[int, Bounds(0)]

@@ -27,6 +27,7 @@ SCHEMA_VERSION = 1
 MAX_ITEMS = 4096
 MAX_STRING = 4096
 VERSION_FIELD = "v"
+INT_MIN, INT_MAX = -(2**63), 2**63 - 1
 
 
 class MessageError(ValueError):
@@ -96,6 +97,8 @@ def _number(kind: type, bounds: Bounds | None) -> Converter:
     def convert_int(value: Any, path: str) -> int:
         if type(value) is not int:
             raise _FieldError(path, f"expected an integer, got {_describe(value)}")
+        if not INT_MIN <= value <= INT_MAX:
+            raise _FieldError(path, f"{value} does not fit in 64 bits")
         if bounded and not low <= value <= high:
             raise _FieldError(path, f"{value} is outside [{low}, {high}]")
         return value

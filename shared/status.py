@@ -24,7 +24,9 @@ def collect_status(config: BusConfig, timeout_s: float = 1.0) -> dict[str, Any]:
     services = []
     for name in sorted(set(service_names()) | alive | replies.keys()):
         entry: dict[str, Any] = {"name": name, "alive": name in alive}
-        entry.update({key: value for key, value in replies.get(name, {}).items() if key != "service"})
+        entry.update(
+            {key: value for key, value in replies.get(name, {}).items() if key != "service"}
+        )
         services.append(entry)
     return {"services": services}
 

@@ -8,8 +8,8 @@ import time
 
 import msgpack
 import pytest
-from conftest import ROOT, Router, wait_for
 
+from conftest import ROOT, Router, wait_for
 from tandem.bus import Bus, BusError
 from tandem.config import BusConfig
 from tandem.messages import TOPICS, Gesture, ServiceStatus, Suggestion
@@ -150,9 +150,7 @@ def test_publisher_refuses_invalid_messages(router: Router) -> None:
     with Bus("test", router.config) as bus:
         publisher = bus.publisher(TOPICS.gesture)
         with pytest.raises(ValueError, match=r"Gesture.confidence: 1.5 is outside"):
-            publisher.put(
-                Gesture(label="x", confidence=1.5, t_start=0, t_end=1, wearer="w", seq=0)
-            )
+            publisher.put(Gesture(label="x", confidence=1.5, t_start=0, t_end=1, wearer="w", seq=0))
         assert bus.counters.published == {}
 
 

@@ -178,9 +178,7 @@ def run_bus_benchmark(count: int = 100_000, size: int = 200, rounds: int = ROUND
                 table["msgs_per_s"].append(throughput["msgs_per_s"])
     report: dict[str, Any] = {"message_bytes": size, "rounds": rounds, "messages": count}
     for implementation, table in results.items():
-        report[implementation] = {
-            name: statistics.median(values) for name, values in table.items()
-        }
+        report[implementation] = {name: statistics.median(values) for name, values in table.items()}
     report["latency_ratio"] = (
         report["tandem"]["latency_ms_median"] / report["zenoh"]["latency_ms_median"]
     )

@@ -1,0 +1,64 @@
+#!/usr/bin/env python3
+"""Sets up a local environment and runs the main jobs; needs only Python 3.11+ and pip.
+
+    python3 dev.py demo    # create .venv if needed, install Tandem, run the demo
+    python3 dev.py test    # the same set-up, then lint and the whole test suite
+
+Both are idempotent: the environment is (re)installed only when pyproject.toml changed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+VENV = ROOT / ".venv"
+BIN = VENV / "bin"
+STAMP = VENV / ".tandem-installed"
+
+
+def setup() -> None:
+    """Creates ``.venv`` and installs the project with its test extras, when needed."""
+    if sys.version_info < (3, 11):  # noqa: UP036 (runs under any python3, before the venv)
+        sys.exit(f"Tandem needs Python 3.11 or newer, not {sys.version.split()[0]}")
+    wanted = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
+    if STAMP.exists() and STAMP.read_text() == wanted:
+        return
+    if not (BIN / "python").exists():
+        print("creating .venv", flush=True)
+        venv.create(VENV, with_pip=True)
+    pip = [str(BIN / "python"), "-m", "pip", "install", "--disable-pip-version-check", "-q"]
+    print("installing Tandem and its dependencies into .venv", flush=True)
+    subprocess.run([*pip, "-e", f"{ROOT}[test]"], check=True)
+    STAMP.write_text(wanted)
+
+
+def run(*command: str) -> None:
+    """Runs a command from .venv/bin; exits with its code when it fails."""
+    result = subprocess.run([str(BIN / command[0]), *command[1:]], cwd=ROOT)
+    if result.returncode != 0:
+        sys.exit(result.returncode)
+
+
+def main() -> None:
+    job = sys.argv[1] if len(sys.argv) > 1 else ""
+    if job not in ("setup", "demo", "test"):
+        sys.exit(__doc__)
+    setup()
+    if job == "demo":
+        run("tandem", "up", "--headless", "--duration", "10", *sys.argv[2:])
+    elif job == "test":
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        run("ruff", "check", ".")
+        run("ruff", "format", "--check", ".")
+        run("tandem", "compose", "--check")
+        run("python", "-m", "pytest", *sys.argv[2:])
+
+
+if __name__ == "__main__":
+    main()

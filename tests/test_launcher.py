@@ -1,0 +1,208 @@
+"""The launcher, the status and inject tools, and compose, with real processes."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import ROOT, Router, free_port, wait_for
+from tandem.bus import Bus
+from tandem.compose import check_compose, compose_document
+from tandem.config import BusConfig
+from tandem.launcher import tandem_command
+from tandem.messages import TOPICS, ImuBatch, ServiceStatus
+from tandem.recordings import Recording, write_native
+from tandem.services import SERVICES, LaunchOptions
+
+LAUNCH_SCRIPT = """
+import sys
+from tandem.config import BusConfig
+from tandem.launcher import Supervisor, tandem_command
+supervisor = Supervisor(
+    tandem_command("router"),
+    [("echo", (sys.executable, {echo!r}))],
+    BusConfig.from_env(),
+)
+import signal
+signal.signal(signal.SIGINT, lambda *_: supervisor.stop())
+signal.signal(signal.SIGTERM, lambda *_: supervisor.stop())
+sys.exit(supervisor.run())
+"""
+
+
+def echo_status(config: BusConfig) -> ServiceStatus | None:
+    with Bus("probe", config, connect_timeout_s=5.0) as bus:
+        replies = bus.query(TOPICS.status, 1.0, service="echo")
+    return replies[0][1] if replies and isinstance(replies[0][1], ServiceStatus) else None
+
+
+def alive_pids(pids: list[int]) -> list[int]:
+    alive = []
+    for pid in pids:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            continue
+        alive.append(pid)
+    return alive
+
+
+@pytest.fixture
+def launched():
+    """A supervisor (router + echo service) in its own process, on a free port."""
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    prefix = f"launch{os.getpid()}"
+    env = dict(os.environ, TANDEM_CONNECT=endpoint, TANDEM_LISTEN=endpoint, TANDEM_PREFIX=prefix)
+    script = LAUNCH_SCRIPT.format(echo=str(ROOT / "tests" / "support" / "echo_service.py"))
+    process = subprocess.Popen(
+        [sys.executable, "-c", script],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    config = BusConfig(connect=(endpoint,), prefix=prefix)
+    assert wait_for(lambda: echo_status(config) is not None, 20.0), "cell did not come up"
+    yield process, config
+    if process.poll() is None:
+        process.kill()
+        process.wait()
+
+
+def test_crashed_service_is_restarted(launched) -> None:
+    process, config = launched
+    first = echo_status(config)
+    assert first is not None
+    os.kill(first.pid, signal.SIGKILL)
+    assert wait_for(
+        lambda: (status := echo_status(config)) is not None and status.pid != first.pid, 10.0
+    ), "echo was not restarted"
+    process.send_signal(signal.SIGINT)
+    output = process.communicate(timeout=10)[0]
+    assert "echo exited (signal SIGKILL); restarting in 0.5 s" in output
+    assert re.search(r"^echo +\| .* echo ready", output, re.M)  # logs carry the service name
+
+
+def test_ctrl_c_stops_everything_quickly(launched) -> None:
+    process, config = launched
+    status = echo_status(config)
+    assert status is not None
+    started = time.monotonic()
+    process.send_signal(signal.SIGINT)
+    assert process.wait(timeout=6) == 0
+    assert time.monotonic() - started < 5.0
+    assert alive_pids([status.pid]) == []
+    output = process.communicate()[0]
+    assert output.rstrip().endswith("all stopped")
+
+
+def test_status_reports_alive_services(launched) -> None:
+    _, config = launched
+    env = dict(os.environ, TANDEM_CONNECT=config.connect[0], TANDEM_PREFIX=config.prefix)
+    result = subprocess.run(
+        [*tandem_command("status", "--json")], env=env, capture_output=True, text=True, timeout=30
+    )
+    assert result.returncode == 0, result.stderr
+    services = {entry["name"]: entry for entry in json.loads(result.stdout)["services"]}
+    assert services["echo"]["alive"] is True
+    assert services["echo"]["uptime_s"] > 0
+    for spec in SERVICES:  # registered but not started here
+        assert services[spec.name]["alive"] is False
+
+
+def test_inject_gesture_reaches_subscribers(router: Router) -> None:
+    echo = router.spawn(str(ROOT / "tests" / "support" / "echo_service.py"))
+    try:
+        assert wait_for(lambda: echo_status(router.config) is not None, 15.0)
+        result = subprocess.run(
+            [*tandem_command("inject", "gesture", "screwing", "--confidence", "0.8")],
+            env=router.env,
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
+        assert result.returncode == 0, result.stderr
+        assert wait_for(lambda: echo_status(router.config).health["seen"] == 1)  # type: ignore[union-attr]
+    finally:
+        echo.terminate()
+        echo.wait(timeout=10)
+
+
+def test_inject_gesture_rejects_bad_confidence(router: Router) -> None:
+    result = subprocess.run(
+        [*tandem_command("inject", "gesture", "pick_up", "--confidence", "nan")],
+        env=router.env,
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert result.returncode == 2
+    assert "Gesture.confidence: must be finite" in result.stdout
+
+
+def test_inject_imu_streams_a_recording(router: Router, tmp_path: Path) -> None:
+    stamps = np.arange(100) / 200.0
+    acceleration = np.column_stack([np.sin(stamps), np.cos(stamps), np.full(100, 9.81)])
+    path = tmp_path / "trial.csv"
+    write_native(path, Recording(stamps, acceleration, {"wearer": "w1"}))
+    batches: list[ImuBatch] = []
+    with Bus("test", router.config) as bus:
+        bus.subscribe(TOPICS.imu, lambda message, key: batches.append(message), wearer="w1")
+        result = subprocess.run(
+            [*tandem_command("inject", "imu", str(path), "--wearer", "w1")],
+            env=router.env,
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
+        assert result.returncode == 0, result.stderr
+        assert wait_for(lambda: sum(len(batch.stamps) for batch in batches) == 100)
+    received = np.array([a for batch in batches for a in batch.acceleration])
+    np.testing.assert_allclose(received, acceleration, atol=1e-4)
+    assert [batch.seq for batch in batches] == list(range(len(batches)))
+
+
+def test_compose_file_matches_the_registry() -> None:
+    path = ROOT / "compose.yaml"
+    assert check_compose(path) == []
+    document = yaml.safe_load(path.read_text())
+    options = LaunchOptions(headless=True)
+    for spec in SERVICES:
+        service = document["services"][spec.name]
+        assert service["command"] == ["tandem", *spec.command(options)]
+        assert service["environment"]["TANDEM_CONNECT"] == "tcp/router:7447"
+    assert document["services"]["router"]["image"].startswith("eclipse/zenoh:1.10.")
+    assert "inject" in document["services"]["inject"]["profiles"]
+
+
+def test_compose_check_reports_drift(tmp_path: Path) -> None:
+    document = compose_document()
+    document["services"][SERVICES[0].name]["command"] = ["tandem", "run", "something-else"]
+    path = tmp_path / "compose.yaml"
+    path.write_text(yaml.safe_dump(document))
+    assert check_compose(path) == [
+        f"service {SERVICES[0].name!r} differs from the registry (run `tandem compose`)"
+    ]
+
+
+def test_up_refuses_a_busy_port(router: Router) -> None:
+    result = subprocess.run(
+        [*tandem_command("up", "--duration", "1")],
+        env=router.env,
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert result.returncode == 1
+    assert f"something already listens on {router.endpoint}" in result.stderr

@@ -1,0 +1,269 @@
+"""The planner service as a real process on a real router, driven like HAR and the controller."""
+
+from __future__ import annotations
+
+import signal
+import threading
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, Router, wait_for
+
+from tandem.bus import Bus
+from tandem.messages import (
+    TOPICS,
+    Gesture,
+    PlannerState,
+    RobotCommand,
+    RobotFeedback,
+    ServiceStatus,
+)
+from tandem.planner import load_task
+
+TASK = ROOT / "tasks" / "screwing.yaml"
+GESTURES = {name: meaning.gesture for name, meaning in load_task(TASK).actions.items()}
+
+
+class Cell:
+    """Stands in for HAR (publishes gestures) and for the controller (answers commands)."""
+
+    def __init__(self, bus: Bus, succeed: bool = True) -> None:
+        self.bus = bus
+        self.commands: list[RobotCommand] = []
+        self.states: list[PlannerState] = []
+        self.succeed = succeed
+        self.changed = threading.Condition()
+        self.gestures = bus.publisher(TOPICS.gesture)
+        self.feedback = bus.publisher(TOPICS.robot_feedback)
+        self.seq = 0
+        self.finished: set[str] = set()
+        bus.subscribe(TOPICS.robot_command, self._on_command)
+        bus.subscribe(TOPICS.planner_state, self._on_state)
+
+    def _on_command(self, command: RobotCommand, key: str) -> None:
+        self.commands.append(command)
+
+    def _on_state(self, state: PlannerState, key: str) -> None:
+        self.states.append(state)
+
+    def finish(self, command: RobotCommand, status: str = "succeeded", reason: str = "") -> None:
+        self.feedback.put(RobotFeedback(id=command.id, status=status, reason=reason))
+
+    def gesture(self, label: str) -> None:
+        self.seq += 1
+        self.gestures.put(
+            Gesture(label=label, confidence=0.95, t_start=0.0, t_end=1.0, wearer="w", seq=self.seq)
+        )
+
+    def state(self) -> PlannerState:
+        replies = self.bus.query(TOPICS.planner_state_query, 2.0)
+        assert len(replies) == 1 and isinstance(replies[0][1], PlannerState), replies
+        return replies[0][1]
+
+    def status(self) -> ServiceStatus:
+        replies = self.bus.query(TOPICS.status, 2.0, service="planner")
+        assert len(replies) == 1 and isinstance(replies[0][1], ServiceStatus), replies
+        return replies[0][1]
+
+    def run_to_completion(self, limit: int = 40) -> list[str]:
+        """Acts every step the planner asks for (robot: succeed; human: gesture); returns what
+        was done."""
+        done: list[str] = []
+        for _ in range(limit):
+            state = self.state()
+            if state.solved:
+                return done
+            pending = [c for c in self.commands if c.id not in self.finished]
+            if pending:
+                command = pending[0]
+                self.finished.add(command.id)
+                if not command.id.endswith("-stop"):  # a withdrawal: nothing to report
+                    done.append(f"robot:{command.command}:{command.pose or command.object}")
+                    self.finish(command)
+            else:
+                human = [a for a in state.next if a.agent == "human"]
+                if not human:  # a command on its way: its state came first
+                    assert wait_for(lambda: any(c.id not in self.finished for c in self.commands))
+                    continue
+                done.append(f"human:{human[0].action}")
+                self.gesture(GESTURES[human[0].action])
+            seq = state.seq
+            wait_for(lambda seq=seq: self.state().seq > seq, 5.0, 0.02)
+        raise AssertionError(f"not solved after {limit} steps: {self.state()}")
+
+
+def start_planner(router: Router, journal: Path, *extra: str):
+    process = router.spawn(
+        "-m", "tandem", "run", "planner", "--task", str(TASK), "--journal", str(journal), *extra
+    )
+    with Bus("probe", router.config) as bus:
+        if not wait_for(lambda: "planner" in bus.alive(0.5), 20.0):
+            process.kill()
+            raise AssertionError(process.communicate()[1])
+    return process
+
+
+@pytest.fixture
+def cell(router: Router):
+    with Bus("cell", router.config) as bus:
+        instance = Cell(bus)
+        instance._finished = set()
+        yield instance
+
+
+def test_first_plan_and_first_robot_command(router: Router, cell: Cell, tmp_path: Path) -> None:
+    planner = start_planner(router, tmp_path / "journal")
+    try:
+        state = cell.state()
+        assert state.plan == ("h8", "h4", "h2", "h1")
+        assert state.remaining_cost == 23.0
+        assert state.mode == "normal"
+        assert wait_for(lambda: len(cell.commands) == 1)
+        first = cell.commands[0]
+        assert (first.command, first.arm, first.pose) == ("position", "left", "plate_approach")
+    finally:
+        planner.terminate()
+        assert planner.wait(timeout=10) == 0
+
+
+def test_optimal_cooperation_runs_to_the_root(router: Router, cell: Cell, tmp_path: Path) -> None:
+    planner = start_planner(router, tmp_path / "journal")
+    try:
+        assert wait_for(lambda: len(cell.commands) == 1)
+        done = cell.run_to_completion()
+        state = cell.state()
+        assert state.solved and state.remaining_cost == 0.0
+        assert state.nodes["screwedPlate_finalPos"] == "solved"
+        assert [h for h, label in state.hyperarcs.items() if label == "done"] == [
+            "h1",
+            "h2",
+            "h4",
+            "h8",
+        ]
+        assert any(step.startswith("human:") for step in done)
+        status = cell.status()
+        assert status.errors == {}
+        assert status.health["solved"] is True
+    finally:
+        planner.terminate()
+        planner.wait(timeout=10)
+
+
+def test_out_of_context_gesture_enters_null_mode(
+    router: Router, cell: Cell, tmp_path: Path
+) -> None:
+    planner = start_planner(router, tmp_path / "journal")
+    try:
+        assert wait_for(lambda: len(cell.commands) == 1)
+        cell.gesture("screwing")  # nothing active expects screwing before the plate is placed
+        assert wait_for(lambda: cell.state().mode == "null")
+        state = cell.state()
+        assert "no active hyperarc expects it" in state.reason
+        assert len(cell.commands) == 1  # the robot waits: no new command
+    finally:
+        planner.terminate()
+        planner.wait(timeout=10)
+
+
+def test_unknown_gesture_labels_are_counted_and_ignored(
+    router: Router, cell: Cell, tmp_path: Path
+) -> None:
+    planner = start_planner(router, tmp_path / "journal")
+    try:
+        before = cell.state()
+        cell.gesture("wave_hello")
+        assert wait_for(lambda: cell.status().health["ignored_gestures"] == 1)
+        after = cell.state()
+        assert (after.mode, after.plan, after.nodes) == (before.mode, before.plan, before.nodes)
+    finally:
+        planner.terminate()
+        planner.wait(timeout=10)
+
+
+def test_sigkill_and_restart_resumes_from_the_journal(
+    router: Router, cell: Cell, tmp_path: Path
+) -> None:
+    journal = tmp_path / "journal"
+    planner = start_planner(router, journal)
+    assert wait_for(lambda: len(cell.commands) == 1)
+    for _ in range(3):  # three robot steps of h8
+        command = cell.commands[-1]
+        cell.finished.add(command.id)
+        cell.finish(command)
+        count = len(cell.commands)
+        assert wait_for(lambda count=count: len(cell.commands) > count)
+    before = cell.state()
+    outstanding = cell.commands[-1]
+    planner.send_signal(signal.SIGKILL)
+    planner.wait()
+    planner = start_planner(router, journal)
+    try:
+        after = cell.state()
+        assert (after.nodes, after.hyperarcs, after.plan, after.mode, after.remaining_cost) == (
+            before.nodes,
+            before.hyperarcs,
+            before.plan,
+            before.mode,
+            before.remaining_cost,
+        )
+        # the outstanding command is sent again under the same id, and its feedback counts
+        assert wait_for(lambda: cell.commands[-1].id == outstanding.id and len(cell.commands) > 4)
+        cell.run_to_completion()
+        assert cell.state().solved
+        ids = [c.id for c in cell.commands]
+        assert len(ids) == len(set(ids)) + 1, ids  # only the outstanding one was sent twice
+    finally:
+        planner.terminate()
+        planner.wait(timeout=10)
+
+
+def test_fresh_starts_over(router: Router, cell: Cell, tmp_path: Path) -> None:
+    journal = tmp_path / "journal"
+    planner = start_planner(router, journal)
+    assert wait_for(lambda: len(cell.commands) == 1)
+    cell.finish(cell.commands[0])
+    assert wait_for(lambda: len(cell.commands) == 2)
+    planner.terminate()
+    planner.wait(timeout=10)
+    planner = start_planner(router, journal, "--fresh")
+    try:
+        assert cell.state().hyperarcs["h8"] == "active"
+        assert (tmp_path / "journal.old").exists()
+    finally:
+        planner.terminate()
+        planner.wait(timeout=10)
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("not json\n", "journal:1: not JSON"),
+        ('{"format":"other","version":1}\n', "journal:1: not a Tandem planner journal"),
+        (
+            '{"format":"tandem-planner-journal","version":1,"task":"screwing",'
+            '"task_sha256":"0000"}\n',
+            "journal:1: written for task 'screwing' (sha256 0000), not for 'screwing'",
+        ),
+    ],
+)
+def test_bad_journal_is_a_clear_error(
+    router: Router, tmp_path: Path, content: str, message: str
+) -> None:
+    journal = tmp_path / "journal"
+    journal.write_text(content)
+    process = router.spawn(
+        "-m", "tandem", "run", "planner", "--task", str(TASK), "--journal", str(journal)
+    )
+    _, stderr = process.communicate(timeout=30)
+    assert process.returncode == 2
+    assert message in stderr
+    assert journal.read_text() == content  # left as it was
+
+
+def test_bad_task_file_is_a_clear_error(router: Router, tmp_path: Path) -> None:
+    task = tmp_path / "task.yaml"
+    task.write_text("name: broken\nroot: missing\nnodes: []\nhyperarcs: []\n")
+    process = router.spawn("-m", "tandem", "run", "planner", "--task", str(task))
+    _, stderr = process.communicate(timeout=30)
+    assert process.returncode == 2
+    assert str(task) in stderr
