@@ -19,6 +19,7 @@ __all__ = [
     "BackendDescription",
     "BenchProbe",
     "Gesture",
+    "HumanHand",
     "ImuBatch",
     "JointCommand",
     "JointLimits",
@@ -27,6 +28,7 @@ __all__ = [
     "MessageError",
     "NextAction",
     "ObjectPose",
+    "Pose",
     "PlannerState",
     "RobotCommand",
     "RobotFeedback",
@@ -40,6 +42,7 @@ Probability = Annotated[float, Bounds(0.0, 1.0)]
 Seconds = Annotated[float, Bounds(0.0)]
 Vector3 = tuple[float, float, float]
 Quaternion = tuple[float, float, float, float]
+Pose = tuple[float, float, float, float, float, float, float]
 
 MAX_IMU_SAMPLES = 1024
 MAX_JOINTS = 64
@@ -193,7 +196,7 @@ class RobotCommand(Message):
     arm: Literal["left", "right", "both"]
     object: str | None = None
     pose: str | None = None
-    target: tuple[float, float, float, float, float, float, float] | None = None
+    target: Pose | None = None
     timeout_s: Annotated[float, Bounds(0.0, 3600.0)] | None = None
 
 
@@ -325,7 +328,9 @@ class BackendDescription(Message):
         grippers: Gripper names.
         frames: Frames the backend reports or accepts poses in.
         objects: Object names.
-        named_poses: Pose name -> (x, y, z [m], qw, qx, qy, qz) in the world frame.
+        named_poses: Pose name -> (x, y, z [m], qw, qx, qy, qz) of a gripper frame in the world
+            frame; ``left/NAME`` or ``right/NAME`` for one arm only (it wins over ``NAME``).
+        table_height: Height of the table top in the world frame [m].
     """
 
     backend: str
@@ -333,7 +338,24 @@ class BackendDescription(Message):
     grippers: tuple[str, ...]
     frames: tuple[str, ...]
     objects: tuple[str, ...]
-    named_poses: dict[str, tuple[float, float, float, float, float, float, float]]
+    named_poses: dict[str, Pose]
+    table_height: float
+
+
+@dataclass(frozen=True, slots=True)
+class HumanHand(Message):
+    """What the human's hand does in the work cell (a simulated human, or a tracker).
+
+    Attributes:
+        action: ``move`` (to ``pose``), ``take`` (the object a gripper offers nearby) or
+            ``give`` (release what the hand holds).
+        pose: Target pose of the hand (x, y, z [m], qw, qx, qy, qz), for ``move``.
+        object: The object to take, for ``take``.
+    """
+
+    action: Literal["move", "take", "give"]
+    pose: Pose | None = None
+    object: str | None = None
 
 
 # --- every service --------------------------------------------------------------------------
@@ -434,6 +456,7 @@ class TOPICS:
     )
     joint_state = Topic("robot/joint_state", JointState, "pub", "backend", ">= 200 Hz", lossy=True)
     world_objects = Topic("world/objects", WorldObjects, "pub", "backend", "30 Hz", lossy=True)
+    human_hand = Topic("world/human_hand", HumanHand, "pub", "human", "per action")
     describe = Topic("backend/describe", BackendDescription, "query", "backend", "on demand")
     status = Topic("{service}/status", ServiceStatus, "query", "every service", "on demand")
     bench = Topic("bench/probe", BenchProbe, "pub", "bench", "as fast as possible")
