@@ -51,7 +51,7 @@ def main() -> None:
         sys.exit(__doc__)
     setup()
     if job == "demo":
-        run("tandem", "up", "--headless", "--duration", "10", *sys.argv[2:])
+        run("tandem", "up", "--headless", "--fresh", "--duration", "10", *sys.argv[2:])
     elif job == "test":
         os.environ.setdefault("MUJOCO_GL", "egl")
         run("ruff", "check", ".")

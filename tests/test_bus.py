@@ -9,7 +9,7 @@ import time
 import msgpack
 import pytest
 
-from conftest import ROOT, Router, wait_for
+from support.router import ROOT, Router, wait_for
 from tandem.bus import Bus, BusError
 from tandem.config import BusConfig
 from tandem.messages import TOPICS, Gesture, ServiceStatus, Suggestion

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import ROOT, Router, free_port, wait_for
+from support.router import ROOT, Router, free_port, wait_for
 from tandem.bus import Bus
 from tandem.compose import check_compose, compose_document
 from tandem.config import BusConfig

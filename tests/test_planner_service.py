@@ -7,8 +7,8 @@ import threading
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, Router, wait_for
 
+from support.router import ROOT, Router, wait_for
 from tandem.bus import Bus
 from tandem.messages import (
     TOPICS,

@@ -1,0 +1,155 @@
+"""Property tests of the planner on random graphs: optimality after events, replay."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from planner_bruteforce import all_completions
+
+from tandem.planner import Event, Mode, NextAction, Planner, Task, task_from_dict
+
+
+@st.composite
+def random_tasks(draw, *, humans: bool) -> Task:
+    """Small DAGs with shared children; steps by a human and two arms when ``humans``."""
+    leaves, inner = draw(st.integers(1, 4)), draw(st.integers(1, 5))
+    agents = ["human", "left", "right"] if humans else ["left"]
+    nodes = [
+        {"name": f"n{i}", "cost": draw(st.integers(0, 3)), "solved": i < leaves}
+        for i in range(leaves + inner)
+    ]
+    hyperarcs = []
+    for parent in range(leaves, leaves + inner):
+        for _ in range(draw(st.integers(1, 3))):
+            children = draw(
+                st.lists(st.integers(0, parent - 1), min_size=1, max_size=3, unique=True)
+            )
+            steps = [
+                {
+                    "action": draw(st.sampled_from("ABC")),
+                    "agent": draw(
+                        st.lists(st.sampled_from(agents), min_size=1, max_size=2, unique=True)
+                    ),
+                }
+                for _ in range(draw(st.integers(1, 3 if humans else 1)))
+            ]
+            hyperarcs.append(
+                {
+                    "name": f"h{len(hyperarcs)}",
+                    "parent": f"n{parent}",
+                    "children": [f"n{c}" for c in children],
+                    "cost": draw(st.integers(0, 5)),
+                    "sequential": draw(st.booleans()),
+                    "retries": draw(st.integers(0, 1)),
+                    "actions": steps,
+                }
+            )
+    return task_from_dict(
+        {
+            "name": "random",
+            "root": f"n{leaves + inner - 1}",
+            "agents": {
+                "human": {"kind": "human"},
+                "left": {"kind": "robot"},
+                "right": {"kind": "robot"},
+            },
+            "nodes": nodes,
+            "hyperarcs": hyperarcs,
+        }
+    )
+
+
+def labelling(planner: Planner):
+    state = planner.state()
+    solved = np.array([state.nodes[n.name] != "unsolved" for n in planner.task.nodes])
+    consumed = np.array([state.nodes[n.name] == "consumed" for n in planner.task.nodes])
+    blocked = np.array([state.hyperarcs[h.name] == "blocked" for h in planner.task.hyperarcs])
+    return solved, consumed, blocked
+
+
+def brute_minimum(planner: Planner) -> float | None:
+    trees = all_completions(planner.task, *labelling(planner))
+    return min((cost for cost, _ in trees), default=None)
+
+
+@settings(max_examples=150, deadline=None)
+@given(task=random_tasks(humans=False), data=st.data())
+def test_robot_events_keep_the_plan_optimal(task, data):
+    """With single-step robot hyperarcs nothing is committed: the plan's cost is the
+    brute-force minimum after every event, and the plan is executable in order."""
+    planner = Planner(task)
+    for _ in range(data.draw(st.integers(0, 4))):
+        state = planner.state()
+        assert state.remaining_cost == brute_minimum(planner)
+        if state.solved or state.mode == Mode.STUCK:
+            break
+        active = [h for h, label in state.hyperarcs.items() if label == "active"]
+        if not active:
+            break
+        name = data.draw(st.sampled_from(active))
+        step = task.hyperarcs[task.hyperarc_index[name]].steps[0]
+        if data.draw(st.booleans()):
+            planner.apply(Event("left", step.action, hyperarc=name))
+        else:
+            planner.fail(Event("left", step.action, hyperarc=name))
+    state = planner.state()
+    assert state.remaining_cost == brute_minimum(planner)
+    assert_executable(planner)
+
+
+def assert_executable(planner: Planner) -> None:
+    task, state = planner.task, planner.state()
+    available = {n for n, label in state.nodes.items() if label == "solved"}
+    for name in state.plan:
+        hyperarc = task.hyperarcs[task.hyperarc_index[name]]
+        assert available.issuperset(hyperarc.children)
+        available.difference_update(hyperarc.children)
+        available.add(hyperarc.parent)
+    assert state.solved or state.mode == Mode.STUCK or task.root in available
+
+
+Call = tuple[str, Event | NextAction]
+
+
+def drive(task: Task, choices: list[int]) -> tuple[Planner, list[Call]]:
+    """Feeds the planner calls picked by ``choices`` among what it offers (and some it does
+    not); returns it and the calls, as a journal would record them."""
+    planner = Planner(task)
+    calls: list[Call] = []
+
+    def call(kind: str, argument: Event | NextAction) -> None:
+        calls.append((kind, argument))
+        getattr(planner, kind)(argument)
+
+    for choice in choices:
+        offered = planner.next_actions()
+        kind = choice % 5
+        if kind == 4 or not offered:
+            step = task.hyperarcs[choice % len(task.hyperarcs)].steps[0]
+            call("apply", Event(step.agents[0], step.action))
+            continue
+        action = offered[choice // 5 % len(offered)]
+        if kind in (0, 1) and action.agent != "human":
+            call("start", action)
+            if kind == 1:
+                call("fail", Event(action.agent, action.action))
+        else:
+            call("apply", Event(action.agent, action.action))
+    return planner, calls
+
+
+@settings(max_examples=100, deadline=None)
+@given(task=random_tasks(humans=True), choices=st.lists(st.integers(0, 10_000), max_size=12))
+def test_replay_is_deterministic_and_never_beats_the_optimum(task, choices):
+    planner, calls = drive(task, choices)
+    replayed = Planner(task)
+    for kind, argument in calls:
+        getattr(replayed, kind)(argument)
+    state = planner.state()
+    assert replayed.state().to_dict() == state.to_dict()
+    assert len(state.events) == len(calls)
+    if state.mode in (Mode.NORMAL, Mode.NULL) and not state.solved:
+        minimum = brute_minimum(planner)
+        assert minimum is not None and state.remaining_cost >= minimum
+        assert_executable(planner)

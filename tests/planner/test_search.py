@@ -1,0 +1,128 @@
+"""Optimal completion against a brute-force enumerator of every valid completion."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from planner_bruteforce import all_completions, tree_cost
+
+from tandem.planner import CompletionSearch, Task, task_from_dict
+from tandem.planner.bench import assembly_lattice
+
+
+def assert_valid_completion(task: Task, order, solved, consumed, blocked) -> None:
+    """``order`` is a solution tree to the root, children before parents, nodes once."""
+    available = {n for n in range(len(task.nodes)) if solved[n] and not consumed[n]}
+    used: set[int] = set()
+    for hyperarc in order:
+        children = task.children_of[hyperarc]
+        assert not blocked[hyperarc]
+        assert all(c in available for c in children), "a child is not ready before its parent"
+        assert used.isdisjoint(children), "a node is used twice"
+        used.update(children)
+        parent = task.parent_of[hyperarc]
+        assert parent not in available and not solved[parent]
+        available.add(parent)
+    assert task.root_index in available
+
+
+@st.composite
+def random_graphs(draw) -> dict:
+    """Small DAGs where children are often shared between alternatives."""
+    leaves = draw(st.integers(1, 4))
+    inner = draw(st.integers(1, 5))
+    nodes = [
+        {"name": f"n{i}", "cost": draw(st.integers(0, 3)), "solved": i < leaves}
+        for i in range(leaves + inner)
+    ]
+    hyperarcs = []
+    for parent in range(leaves, leaves + inner):
+        for _ in range(draw(st.integers(1, 3))):
+            children = draw(
+                st.lists(st.integers(0, parent - 1), min_size=1, max_size=3, unique=True)
+            )
+            index = len(hyperarcs)
+            hyperarcs.append(
+                {
+                    "name": f"h{index}",
+                    "parent": f"n{parent}",
+                    "children": [f"n{c}" for c in children],
+                    "cost": draw(st.integers(0, 5)),
+                    "actions": [{"action": f"a{index}", "agent": "robot"}],
+                }
+            )
+    return {
+        "name": "random",
+        "root": f"n{leaves + inner - 1}",
+        "nodes": nodes,
+        "hyperarcs": hyperarcs,
+    }
+
+
+@st.composite
+def labelled_graphs(draw):
+    """A random graph and a random labelling of it (solved, consumed, blocked)."""
+    task = task_from_dict(draw(random_graphs()))
+    count = len(task.nodes)
+    solved = np.array([n.solved for n in task.nodes]) | np.array(
+        draw(st.lists(st.booleans(), min_size=count, max_size=count))
+    ) & np.array([i != task.root_index for i in range(count)])
+    consumed = solved & np.array(draw(st.lists(st.booleans(), min_size=count, max_size=count)))
+    blocked = np.array(
+        draw(st.lists(st.booleans(), min_size=len(task.hyperarcs), max_size=len(task.hyperarcs)))
+    )
+    return task, solved, consumed & (draw(st.integers(0, 2)) > 0), blocked & draw(st.booleans())
+
+
+@settings(max_examples=300, deadline=None)
+@given(labelled=labelled_graphs())
+def test_remaining_cost_is_the_brute_force_minimum(labelled):
+    task, solved, consumed, blocked = labelled
+    completion = CompletionSearch(task).solve(solved, consumed, blocked)
+    trees = all_completions(task, solved, consumed, blocked)
+    if not trees:
+        assert completion is None
+        return
+    assert completion is not None
+    assert completion.cost == min(cost for cost, _ in trees)
+    assert_valid_completion(task, completion.hyperarcs, solved, consumed, blocked)
+    assert tree_cost(task, completion.hyperarcs) == completion.cost
+
+
+def test_branch_and_bound_enforces_single_use(fixture_task):
+    """The probe: the relaxed optimum feeds leaf b to two hyperarcs; the exact one does not."""
+    task = fixture_task("probe_shared_leaf")
+    search = CompletionSearch(task)
+    solved = np.array([n.solved for n in task.nodes])
+    nothing = np.zeros(len(task.nodes), dtype=bool)
+    blocked = np.zeros(len(task.hyperarcs), dtype=bool)
+    bound = search.lower_bounds(solved, nothing, blocked)
+    assert bound[task.root_index] == 2
+    completion = search.solve(solved, nothing, blocked)
+    assert [task.hyperarcs[h].name for h in completion.hyperarcs] == ["hP1", "hQ1", "hR"]
+
+
+def test_lattice_needs_no_branching():
+    """Hyperarcs join disjoint part sets, so the relaxed optimum never shares a node."""
+    task = task_from_dict(assembly_lattice(6))
+    search = CompletionSearch(task)
+    solved = np.array([n.solved for n in task.nodes])
+    nothing = np.zeros(len(task.nodes), dtype=bool)
+    blocked = np.zeros(len(task.hyperarcs), dtype=bool)
+    bound = search.lower_bounds(solved, nothing, blocked)
+    completion = search.solve(solved, nothing, blocked)
+    assert completion.cost == bound[task.root_index]
+    assert len(completion.hyperarcs) == 5  # a binary tree over 6 parts
+    assert_valid_completion(task, completion.hyperarcs, solved, nothing, blocked)
+
+
+def test_lattice_small_against_brute_force():
+    task = task_from_dict(assembly_lattice(4, seed=3))
+    solved = np.array([n.solved for n in task.nodes])
+    nothing = np.zeros(len(task.nodes), dtype=bool)
+    blocked = np.zeros(len(task.hyperarcs), dtype=bool)
+    trees = all_completions(task, solved, nothing, blocked)
+    assert len(trees) == 15  # binary hierarchies of n labelled parts: (2n - 3)!! = 15
+    completion = CompletionSearch(task).solve(solved, nothing, blocked)
+    assert completion.cost == min(cost for cost, _ in trees)
