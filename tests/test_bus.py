@@ -8,6 +8,7 @@ import time
 
 import msgpack
 import pytest
+import zenoh
 
 from support.router import ROOT, Router, wait_for
 from tandem.bus import Bus, BusError
@@ -71,7 +72,7 @@ def test_bad_payloads_are_counted_and_change_nothing(router: Router, echo) -> No
         msgpack.packb(valid | {"v": 99}),
     ]
     with Bus("test", router.config) as bus:
-        raw = bus.session.declare_publisher(key)
+        raw = bus.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
         assert wait_for(lambda: raw.matching_status.matching)
         for payload in bad_payloads:
             raw.put(payload)
@@ -120,6 +121,19 @@ def test_liveliness_is_lost_on_sigkill(router: Router, echo) -> None:
         assert gone.wait(2.0), "liveliness token of a killed process stayed"
         assert time.monotonic() - killed < 1.0
         assert "echo" not in bus.alive(0.5)
+
+
+def test_frozen_process_is_dropped_within_the_lease(router: Router, echo) -> None:
+    gone = threading.Event()
+    with Bus("test", router.config) as bus:
+        bus.watch_alive(lambda name, alive: gone.set() if name == "echo" and not alive else None)
+        echo.send_signal(signal.SIGSTOP)
+        frozen = time.monotonic()
+        try:
+            assert gone.wait(3.0), "a frozen process kept its liveliness token"
+            assert time.monotonic() - frozen < 1.5  # lease 1 s, keep-alive every 0.25 s
+        finally:
+            echo.send_signal(signal.SIGCONT)
 
 
 def test_sigterm_shuts_down_cleanly(router: Router, echo) -> None:

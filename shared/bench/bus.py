@@ -153,10 +153,11 @@ def _measure(implementation: str, config: BusConfig, phase: str, count: int, siz
                 if delay > 0:
                     time.sleep(delay)
             sender.send(seq)
+        sending_s = time.monotonic() - start
         output = receiver.communicate(timeout=60)[0]
     finally:
         sender.close()
-    return json.loads(output)
+    return json.loads(output) | {"send_us_per_msg": sending_s / count * 1e6}
 
 
 def run_bus_benchmark(count: int = 100_000, size: int = 200, rounds: int = ROUNDS) -> dict:
@@ -164,7 +165,7 @@ def run_bus_benchmark(count: int = 100_000, size: int = 200, rounds: int = ROUND
     port = _free_port()
     config = BusConfig(connect=(f"tcp/127.0.0.1:{port}",), listen=(f"tcp/127.0.0.1:{port}",))
     results: dict[str, dict[str, list[float]]] = {
-        name: {"latency_ms_median": [], "latency_ms_p99": [], "msgs_per_s": []}
+        name: {"latency_ms_median": [], "latency_ms_p99": [], "msgs_per_s": [], "send_us": []}
         for name in IMPLEMENTATIONS
     }
     with _router(config):
@@ -176,6 +177,7 @@ def run_bus_benchmark(count: int = 100_000, size: int = 200, rounds: int = ROUND
                 table["latency_ms_median"].append(latency["latency_ms_median"])
                 table["latency_ms_p99"].append(latency["latency_ms_p99"])
                 table["msgs_per_s"].append(throughput["msgs_per_s"])
+                table["send_us"].append(throughput["send_us_per_msg"])
     report: dict[str, Any] = {"message_bytes": size, "rounds": rounds, "messages": count}
     for implementation, table in results.items():
         report[implementation] = {name: statistics.median(values) for name, values in table.items()}
@@ -193,7 +195,8 @@ def format_report(report: dict) -> str:
         figures = report[implementation]
         lines.append(
             f"{implementation:<7} latency median {figures['latency_ms_median']:.3f} ms, "
-            f"p99 {figures['latency_ms_p99']:.3f} ms, {figures['msgs_per_s']:,.0f} msg/s"
+            f"p99 {figures['latency_ms_p99']:.3f} ms, {figures['msgs_per_s']:,.0f} msg/s "
+            f"(sender {figures['send_us']:.1f} us/msg)"
         )
     lines.append(
         f"tandem/zenoh: latency x{report['latency_ratio']:.2f}, "
