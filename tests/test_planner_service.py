@@ -7,7 +7,9 @@ import threading
 from pathlib import Path
 
 import pytest
+import zenoh
 
+from support.fuzz import bad_payloads
 from support.router import ROOT, Router, wait_for
 from tandem.bus import Bus
 from tandem.messages import (
@@ -267,3 +269,49 @@ def test_bad_task_file_is_a_clear_error(router: Router, tmp_path: Path) -> None:
     _, stderr = process.communicate(timeout=30)
     assert process.returncode == 2
     assert str(task) in stderr
+
+
+def test_fuzzed_inputs_change_nothing(router: Router, cell: Cell, tmp_path: Path) -> None:
+    journal = tmp_path / "journal"
+    planner = start_planner(router, journal)
+    try:
+        assert wait_for(lambda: len(cell.commands) == 1)
+        before = cell.state()
+        records = journal.read_text()
+        valid_gesture = Gesture(
+            label="pick_up", confidence=0.9, t_start=0.0, t_end=1.0, wearer="w", seq=10**6
+        )
+        valid_feedback = RobotFeedback(id=cell.commands[0].id, status="succeeded")
+        sent = 0
+        with Bus("fuzzer", router.config) as bus:
+            for topic, valid in (
+                (TOPICS.gesture, valid_gesture),
+                (TOPICS.robot_feedback, valid_feedback),
+            ):
+                raw = bus.session.declare_publisher(
+                    bus.key(topic), congestion_control=zenoh.CongestionControl.BLOCK
+                )
+                for payload in bad_payloads(valid, seed=sent):
+                    raw.put(payload)
+                    sent += 1
+                raw.undeclare()
+            # queries with junk payloads and parameters are answered as usual
+            for payload in (b"\xc1", b"", b"x" * 10_000):
+                replies = list(
+                    bus.session.get(bus.key(TOPICS.planner_state_query), payload=payload)
+                )
+                assert len(replies) == 1 and replies[0].ok is not None
+        assert wait_for(lambda: sum(cell.status().errors.values()) == sent, 20.0)
+        after = cell.state()
+        assert (after.nodes, after.hyperarcs, after.plan, after.mode) == (
+            before.nodes,
+            before.hyperarcs,
+            before.plan,
+            before.mode,
+        )
+        assert journal.read_text() == records  # nothing was accepted
+        assert planner.poll() is None
+        assert len(cell.commands) == 1
+    finally:
+        planner.terminate()
+        planner.wait(timeout=10)
