@@ -11,6 +11,24 @@ services:
     ports:
     - 7447:7447
     restart: unless-stopped
+  sim:
+    image: tandem:latest
+    build:
+      context: .
+      dockerfile: Dockerfile
+    command:
+    - tandem
+    - run
+    - sim
+    - --backend
+    - mujoco
+    - --headless
+    environment:
+      TANDEM_CONNECT: tcp/router:7447
+      TANDEM_PREFIX: tandem
+    depends_on:
+    - router
+    restart: unless-stopped
   planner:
     image: tandem:latest
     build:
@@ -28,6 +46,26 @@ services:
     depends_on:
     - router
     restart: unless-stopped
+  sim-kinematic:
+    image: tandem:latest
+    build:
+      context: .
+      dockerfile: Dockerfile
+    command:
+    - tandem
+    - run
+    - sim
+    - --backend
+    - kinematic
+    - --headless
+    environment:
+      TANDEM_CONNECT: tcp/router:7447
+      TANDEM_PREFIX: tandem
+    depends_on:
+    - router
+    restart: unless-stopped
+    profiles:
+    - kinematic
   inject:
     image: tandem:latest
     command:

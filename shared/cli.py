@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 
 from tandem.config import BusConfig, ConfigError
-from tandem.services import DEFAULT_TASK, LaunchOptions, find_service, service_names
+from tandem.services import BACKENDS, DEFAULT_TASK, LaunchOptions, find_service, service_names
 
 
 def _router(arguments: argparse.Namespace) -> int:
@@ -28,7 +28,13 @@ def _run(arguments: argparse.Namespace) -> int:
 def _up(arguments: argparse.Namespace) -> int:
     from tandem.launcher import LaunchError, up
 
-    options = LaunchOptions(task=arguments.task, headless=arguments.headless, fresh=arguments.fresh)
+    options = LaunchOptions(
+        task=arguments.task,
+        headless=arguments.headless,
+        fresh=arguments.fresh,
+        backend=arguments.backend,
+        speed=arguments.speed,
+    )
     try:
         return up(options, BusConfig.from_env(), arguments.duration)
     except LaunchError as error:
@@ -86,9 +92,25 @@ def _compose(arguments: argparse.Namespace) -> int:
     return 0
 
 
+def _add_backend_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--backend", choices=BACKENDS, default="mujoco", help="robot backend")
+    parser.add_argument(
+        "--speed", type=float, help="simulation speed relative to real time (default 1)"
+    )
+
+
+def _bench_sim(arguments: argparse.Namespace) -> int:
+    from tandem.sim.bench import format_report, run_benchmark
+
+    report = run_benchmark()
+    print(json.dumps(report, indent=2) if arguments.json else format_report(report))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The parser of every ``tandem`` command."""
     from tandem.planner.cli import register as register_graph
+    from tandem.sim.cli import register as register_sim
 
     parser = argparse.ArgumentParser(
         prog="tandem", description="Adaptive human-robot cooperation for assembly."
@@ -107,6 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--task", default=DEFAULT_TASK, help="task file for the planner")
     up.add_argument("--headless", action="store_true", help="no viewer windows")
     up.add_argument("--fresh", action="store_true", help="start the task over")
+    _add_backend_options(up)
     up.add_argument("--duration", type=float, help="stop after this many seconds")
     up.set_defaults(handler=_up)
 
@@ -140,6 +163,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench_planner = bench.add_parser("planner", help="load, plan and update times")
     bench_planner.add_argument("--json", action="store_true")
     bench_planner.set_defaults(handler=_bench_planner)
+    bench_sim = bench.add_parser("sim", help="real-time factor of the MuJoCo work cell")
+    bench_sim.add_argument("--json", action="store_true")
+    bench_sim.set_defaults(handler=_bench_sim)
 
     compose = commands.add_parser("compose", help="write or check compose.yaml")
     compose.add_argument("--file", default="compose.yaml")
@@ -147,6 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
     compose.set_defaults(handler=_compose)
 
     register_graph(commands)
+    register_sim(commands)
     return parser
 
 

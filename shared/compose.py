@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from tandem.config import BusConfig
-from tandem.services import SERVICES, LaunchOptions
+from tandem.services import BACKENDS, SERVICES, LaunchOptions, find_service
 
 ROUTER_IMAGE = "eclipse/zenoh:1.10.2"
 IMAGE = "tandem:latest"
@@ -26,7 +27,8 @@ def router_arguments(config: BusConfig) -> list[str]:
 
 
 def compose_document(config: BusConfig | None = None) -> dict[str, Any]:
-    """The compose file as data: the router, one container per service, the injector."""
+    """The compose file as data: the router, one container per service, one per alternative
+    backend (in a profile of its name), and the injector (profile ``inject``)."""
     config = config or BusConfig()
     options = LaunchOptions(headless=True)
     environment = {"TANDEM_CONNECT": "tcp/router:7447", "TANDEM_PREFIX": config.prefix}
@@ -38,18 +40,24 @@ def compose_document(config: BusConfig | None = None) -> dict[str, Any]:
             "restart": "unless-stopped",
         }
     }
-    for spec in SERVICES:
-        service: dict[str, Any] = {
+
+    def container(command: tuple[str, ...]) -> dict[str, Any]:
+        return {
             "image": IMAGE,
             "build": {"context": ".", "dockerfile": "Dockerfile"},
-            "command": ["tandem", *spec.command(options)],
+            "command": ["tandem", *command],
             "environment": dict(environment),
             "depends_on": ["router"],
             "restart": "unless-stopped",
         }
-        if spec.profile is not None:
-            service["profiles"] = [spec.profile]
-        services[spec.name] = service
+
+    for spec in SERVICES:
+        services[spec.name] = container(spec.command(options))
+    backend = find_service("sim")
+    for name in BACKENDS:
+        if name != options.backend:  # the alternatives: `--profile NAME up --scale sim=0`
+            variant = replace(options, backend=name)
+            services[f"sim-{name}"] = container(backend.command(variant)) | {"profiles": [name]}
     services["inject"] = {
         "image": IMAGE,
         "command": ["tandem", "inject", "gesture", "pick_up"],

@@ -21,11 +21,15 @@ class LaunchOptions:
         task: Task file the planner loads (relative to the project root).
         headless: No viewer windows.
         fresh: Start the task over instead of resuming from the journals.
+        backend: Robot backend the ``sim`` service runs (``mujoco`` or ``kinematic``).
+        speed: Simulation speed relative to real time (``None``: real time).
     """
 
     task: str = DEFAULT_TASK
     headless: bool = True
     fresh: bool = False
+    backend: str = "mujoco"
+    speed: float | None = None
 
 
 @dataclass(frozen=True)
@@ -37,14 +41,12 @@ class ServiceSpec:
         summary: One line for listings.
         entry: ``module:Class`` of its :class:`~tandem.service.Service`, imported on use.
         arguments: The options of ``tandem run <name>`` for a launch.
-        profile: Compose profile that enables it (``None``: always on).
     """
 
     name: str
     summary: str
     entry: str
     arguments: Callable[[LaunchOptions], tuple[str, ...]]
-    profile: str | None = None
 
     def command(self, options: LaunchOptions) -> tuple[str, ...]:
         """The ``tandem`` command line (without the program name)."""
@@ -60,7 +62,20 @@ def _planner_arguments(options: LaunchOptions) -> tuple[str, ...]:
     return ("--task", options.task, *(("--fresh",) if options.fresh else ()))
 
 
+def _sim_arguments(options: LaunchOptions) -> tuple[str, ...]:
+    speed = () if options.speed is None else ("--speed", f"{options.speed:g}")
+    return ("--backend", options.backend, *speed, *(("--headless",) if options.headless else ()))
+
+
+BACKENDS = ("mujoco", "kinematic")
+
 SERVICES: tuple[ServiceSpec, ...] = (
+    ServiceSpec(
+        "sim",
+        "Baxter work cell: the robot backend (MuJoCo or kinematic)",
+        "tandem.sim.service:SimService",
+        _sim_arguments,
+    ),
     ServiceSpec(
         "planner",
         "AND/OR cooperation planner",
@@ -70,14 +85,23 @@ SERVICES: tuple[ServiceSpec, ...] = (
 )
 
 
+HUMAN = ServiceSpec(
+    "human",
+    "simulated human wearing the wrist IMU (started by `tandem demo`, not by `tandem up`)",
+    "tandem.human:HumanService",
+    lambda options: ("--task", options.task),
+)
+"""Runs with ``tandem run``, but is no part of the cell: a stand-in for a person."""
+
+
 def service_names() -> tuple[str, ...]:
-    """Names of every registered service, in start order."""
-    return tuple(spec.name for spec in SERVICES)
+    """Names of everything ``tandem run`` can start: the cell's services, then the human."""
+    return (*(spec.name for spec in SERVICES), HUMAN.name)
 
 
 def find_service(name: str) -> ServiceSpec:
     """The spec of service ``name``; raises KeyError naming the known ones."""
-    for spec in SERVICES:
+    for spec in (*SERVICES, HUMAN):
         if spec.name == name:
             return spec
     raise KeyError(f"unknown service {name!r}; known: {', '.join(service_names())}")

@@ -7,7 +7,7 @@ from typing import Any
 from tandem.bus import Bus
 from tandem.config import BusConfig
 from tandem.messages import TOPICS, ServiceStatus
-from tandem.services import service_names
+from tandem.services import SERVICES
 
 
 def collect_status(config: BusConfig, timeout_s: float = 1.0) -> dict[str, Any]:
@@ -22,7 +22,7 @@ def collect_status(config: BusConfig, timeout_s: float = 1.0) -> dict[str, Any]:
             else:
                 replies[name] = {"error": str(reply)}
     services = []
-    for name in sorted(set(service_names()) | alive | replies.keys()):
+    for name in sorted({spec.name for spec in SERVICES} | alive | replies.keys()):
         entry: dict[str, Any] = {"name": name, "alive": name in alive}
         entry.update(
             {key: value for key, value in replies.get(name, {}).items() if key != "service"}

@@ -22,7 +22,7 @@ from tandem.config import BusConfig
 from tandem.launcher import tandem_command
 from tandem.messages import TOPICS, ImuBatch, ServiceStatus
 from tandem.recordings import Recording, write_native
-from tandem.services import SERVICES, LaunchOptions
+from tandem.services import SERVICES, LaunchOptions, find_service
 
 LAUNCH_SCRIPT = """
 import sys
@@ -182,6 +182,12 @@ def test_compose_file_matches_the_registry() -> None:
         service = document["services"][spec.name]
         assert service["command"] == ["tandem", *spec.command(options)]
         assert service["environment"]["TANDEM_CONNECT"] == "tcp/router:7447"
+    kinematic = document["services"]["sim-kinematic"]
+    assert kinematic["profiles"] == ["kinematic"]
+    assert kinematic["command"] == [
+        "tandem",
+        *find_service("sim").command(LaunchOptions(headless=True, backend="kinematic")),
+    ]
     assert document["services"]["router"]["image"].startswith("eclipse/zenoh:1.10.")
     assert "inject" in document["services"]["inject"]["profiles"]
 

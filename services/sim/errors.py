@@ -1,0 +1,17 @@
+"""Exceptions of the sim: each names what was rejected and why."""
+
+from __future__ import annotations
+
+__all__ = ["BackendError", "CommandRejected", "HandActionRejected"]
+
+
+class BackendError(ValueError):
+    """A backend cannot be built or cannot do what it was asked."""
+
+
+class CommandRejected(BackendError):
+    """A joint command was rejected (unknown joint or gripper, velocity over the limit)."""
+
+
+class HandActionRejected(BackendError):
+    """A human hand action cannot be done (nothing to take, nothing held, unknown object)."""

@@ -1,0 +1,186 @@
+"""The sim service with the kinematic backend, as a real process on a real router."""
+
+from __future__ import annotations
+
+from itertools import pairwise
+from pathlib import Path
+
+import pytest
+from sim_support import Probe, running_sim, solve_ik, wait_until
+
+from tandem.baxter import ARM_JOINTS
+from tandem.bus import Bus
+from tandem.messages import TOPICS, HumanHand, JointCommand
+from tandem.planner import load_task
+
+ROOT = Path(__file__).resolve().parents[2]
+ARM_JOINT_NAMES = ARM_JOINTS["left"] + ARM_JOINTS["right"]
+
+
+@pytest.fixture
+def sim(router):
+    with running_sim(router, "--backend", "kinematic", "--fast") as process:
+        yield process
+
+
+@pytest.fixture
+def probe(router):
+    with Bus("probe", router.config) as bus:
+        instance = Probe(bus)
+        assert wait_until(lambda: instance.states and instance.objects)
+        yield instance
+
+
+def test_describe_offers_the_contract(sim, probe: Probe) -> None:
+    description = probe.describe()
+    assert description.backend == "kinematic"
+    assert tuple(joint.name for joint in description.joints) == ARM_JOINT_NAMES
+    limits = {joint.name: joint for joint in description.joints}
+    assert (limits["left_e1"].lower, limits["left_e1"].upper) == (-0.05, 2.618)
+    assert limits["right_w2"].velocity == 4.0
+    assert description.grippers == ("left_gripper", "right_gripper")
+    assert {"left_gripper", "right_gripper", "left_hand_link", "right_hand_link"} <= set(
+        description.frames
+    )
+    assert set(description.objects) == {"plate", "screwdriver", "screw", "fixture"}
+    assert description.table_height == pytest.approx(-0.20)
+    task = load_task(ROOT / "tasks" / "screwing.yaml")
+    for hyperarc in task.hyperarcs:
+        for step in hyperarc.steps:
+            pose = task.actions[step.action].parameters.get("pose")
+            if pose is None:
+                continue
+            for agent in step.agents:
+                arm = task.agents[agent].parameters["arm"]
+                for side in ("left", "right") if arm == "both" else (arm,):
+                    assert f"{side}/{pose}" in description.named_poses or (
+                        pose in description.named_poses
+                    ), f"{hyperarc.name}: {side}/{pose}"
+    for side in ("left", "right"):
+        assert f"{side}/handover" in description.named_poses
+
+
+def test_joint_state_stamps_are_backend_time_at_200_hz_or_more(sim, probe: Probe) -> None:
+    first = probe.latest().stamp
+    assert wait_until(lambda: len(probe.states_since(first)) >= 100)
+    states = probe.states_since(first)
+    stamps = [state.stamp for state in states]
+    assert all(later > earlier for earlier, later in pairwise(stamps))
+    # lossy transport may drop a sample; the backend itself publishes every 4 ms
+    gaps = sorted(later - earlier for earlier, later in pairwise(stamps))
+    assert gaps[len(gaps) // 2] <= 0.005 + 1e-9
+    state = states[-1]
+    assert state.names == ARM_JOINT_NAMES
+    assert set(state.grippers) == {"left_gripper", "right_gripper"}
+
+
+def test_command_moves_named_joints_and_the_deadman_holds(router, sim, probe: Probe) -> None:
+    commands = probe.bus.publisher(TOPICS.joint_command)
+    start = probe.latest()
+    index = start.names.index("left_s0")
+    commands.put(JointCommand(stamp=start.stamp, names=("left_s0",), velocities=(0.5,)))
+    assert wait_until(lambda: probe.status().health["deadman_holds"] >= 1)
+    moved = probe.latest()
+    travelled = moved.positions[index] - start.positions[index]
+    # moved at 0.5 rad/s for the deadman time (100 ms of backend time), then held
+    assert travelled == pytest.approx(0.5 * 0.1, abs=1e-9)
+    assert wait_until(lambda: probe.states_since(moved.stamp + 0.05))
+    later = probe.states_since(moved.stamp + 0.05)[-1]
+    assert later.positions[index] == moved.positions[index]
+    assert later.velocities[index] == 0.0
+    others = [i for i, name in enumerate(start.names) if name != "left_s0"]
+    assert [later.positions[i] for i in others] == [start.positions[i] for i in others]
+    assert probe.status().health["holding"] is True
+
+
+def test_invalid_commands_are_rejected_and_never_applied(sim, probe: Probe) -> None:
+    commands = probe.bus.publisher(TOPICS.joint_command)
+    start = probe.latest()
+    commands.put(JointCommand(stamp=start.stamp, names=("left_elbow",), velocities=(0.1,)))
+    commands.put(JointCommand(stamp=start.stamp, names=("left_s0",), velocities=(1.6,)))
+    commands.put(
+        JointCommand(stamp=start.stamp, names=("left_s0",), velocities=(0.1,), grippers={"x": 1.0})
+    )
+    probe.bus.session.put(probe.bus.key(TOPICS.joint_command), b"\x93\x01\x02")  # not a map
+    key = probe.bus.key(TOPICS.joint_command)
+    assert wait_until(lambda: probe.status().errors.get(key, 0) == 4)
+    status = probe.status()
+    assert status.health["rejected_commands"] == 3
+    assert status.health["holding"] is True
+    assert "unknown gripper 'x'" in str(status.health["last_rejection"])  # the last one
+    now = probe.latest()
+    assert now.positions == start.positions
+
+
+def test_grasp_and_the_human_hand_through_the_bus(sim, probe: Probe) -> None:
+    """The right gripper is driven onto the plate's tab, closes, lifts; the hand takes it."""
+    description = probe.describe()
+    commands = probe.bus.publisher(TOPICS.joint_command)
+    hand = probe.bus.publisher(TOPICS.human_hand)
+
+    def drive(pose_name: str, closure: float) -> None:
+        state = probe.latest()
+        current = dict(zip(state.names, state.positions, strict=True))
+        target, error = solve_ik("right", description.named_poses[pose_name], current)
+        assert error < 1e-5
+        assert wait_until(lambda: _step_towards(commands, probe, target, closure), 30.0)
+
+    drive("right/plate_pregrasp", 0.0)
+    drive("right/plate_pregrasp", 1.0)
+    assert wait_until(lambda: _held_by(probe, "plate") == "right_gripper")
+    before = _position(probe, "plate")
+    drive("right/plate_lift", 1.0)
+    after = _position(probe, "plate")
+    assert after[2] - before[2] == pytest.approx(0.20, abs=2e-3)
+    gripper = description.named_poses["right/plate_lift"]
+    hand.put(HumanHand(action="move", pose=(*gripper[:3], 1.0, 0.0, 0.0, 0.0)))
+    moved_at = probe.latest().stamp
+    assert wait_until(lambda: probe.latest().stamp > moved_at + 2.0)  # 0.7 m at 0.5 m/s
+    hand.put(HumanHand(action="take", object="plate"))
+    assert wait_until(lambda: _held_by(probe, "plate") == "human")
+    hand.put(HumanHand(action="move", pose=(1.2, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0)))
+    assert wait_until(lambda: _position(probe, "plate")[0] > 1.0)
+
+
+def _step_towards(commands, probe: Probe, target: dict[str, float], closure: float) -> bool:
+    """One proportional step towards ``target``; True once there and the gripper settled."""
+    state = probe.latest()
+    error = {name: target[name] - state.positions[state.names.index(name)] for name in target}
+    gripper = state.grippers["right_gripper"]
+    if max(abs(value) for value in error.values()) < 1e-4 and abs(gripper - closure) < 1e-3:
+        return True
+    velocities = tuple(max(-1.0, min(1.0, 5.0 * value)) for value in error.values())
+    commands.put(
+        JointCommand(
+            stamp=state.stamp,
+            names=tuple(error),
+            velocities=velocities,
+            grippers={"right_gripper": closure},
+        )
+    )
+    return False
+
+
+def _objects(probe: Probe) -> dict:
+    return {item.name: item for item in probe.latest_objects().objects}
+
+
+def _held_by(probe: Probe, name: str) -> str | None:
+    return _objects(probe)[name].held_by
+
+
+def _position(probe: Probe, name: str) -> tuple[float, float, float]:
+    return _objects(probe)[name].position
+
+
+def test_bad_scene_file_is_a_clear_error(router, tmp_path: Path) -> None:
+    scene = tmp_path / "cell.yaml"
+    scene.write_text(
+        (ROOT / "services" / "sim" / "workcell.yaml")
+        .read_text()
+        .replace("height: -0.20", "height: .nan")
+    )
+    process = router.spawn("-m", "tandem.sim", "--backend", "kinematic", "--scene", str(scene))
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 2
+    assert f"{scene}: table.height: must be finite" in stderr
