@@ -99,6 +99,14 @@ def _add_backend_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _bench_controller(arguments: argparse.Namespace) -> int:
+    from tandem.controller.bench import format_report, run_benchmark
+
+    report = run_benchmark()
+    print(json.dumps(report, indent=2) if arguments.json else format_report(report))
+    return 0
+
+
 def _bench_sim(arguments: argparse.Namespace) -> int:
     from tandem.sim.bench import format_report, run_benchmark
 
@@ -163,6 +171,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench_planner = bench.add_parser("planner", help="load, plan and update times")
     bench_planner.add_argument("--json", action="store_true")
     bench_planner.set_defaults(handler=_bench_planner)
+    bench_controller = bench.add_parser(
+        "controller", help="step time, convergence and failures against pink"
+    )
+    bench_controller.add_argument("--json", action="store_true")
+    bench_controller.set_defaults(handler=_bench_controller)
     bench_sim = bench.add_parser("sim", help="real-time factor of the MuJoCo work cell")
     bench_sim.add_argument("--json", action="store_true")
     bench_sim.set_defaults(handler=_bench_sim)

@@ -77,6 +77,12 @@ SERVICES: tuple[ServiceSpec, ...] = (
         _sim_arguments,
     ),
     ServiceSpec(
+        "controller",
+        "task-priority controller of Baxter's two arms",
+        "tandem.controller.service:ControllerService",
+        lambda options: (),
+    ),
+    ServiceSpec(
         "planner",
         "AND/OR cooperation planner",
         "tandem.planner.service:PlannerService",

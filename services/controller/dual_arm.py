@@ -1,0 +1,141 @@
+"""The dual-arm hierarchy of the service: safety, held object, hands, posture."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from tandem.baxter import ARMS, GRIPPER_FRAMES
+
+from .cascade import Cascade, CascadeResult
+from .hierarchy import Hierarchy
+from .joint_limit_task import JointLimitTask
+from .manipulability_task import ManipulabilityTask
+from .model import RobotModel
+from .pose_task import PoseTask
+from .posture_task import PostureTask
+from .relative_pose_task import RelativePoseTask
+from .solver import QPSolver
+from .table_task import TableTask
+from .task import Task
+
+__all__ = ["DualArmController", "DualArmGains"]
+
+
+class DualArmGains(NamedTuple):
+    """Tuning of the dual-arm hierarchy.
+
+    Attributes:
+        pose_gain: Hand pose convergence rate [1/s].
+        max_linear_speed: Cap on each hand's commanded speed [m/s].
+        max_angular_speed: Cap on each hand's commanded angular speed [rad/s].
+        relative_gain: Convergence rate of the two-hand relative pose [1/s].
+        posture_gain: Posture convergence rate [1/s].
+        manipulability_minimum: Threshold of Yoshikawa's measure of each gripper frame.
+        table_clearance: Height kept between a gripper frame and the table top [m].
+        joint_margin: Distance kept from the URDF joint limits [rad].
+    """
+
+    pose_gain: float = 4.0
+    max_linear_speed: float = 0.25
+    max_angular_speed: float = 1.0
+    relative_gain: float = 5.0
+    posture_gain: float = 0.5
+    manipulability_minimum: float = 0.01
+    table_clearance: float = 0.02
+    joint_margin: float = 0.02
+
+
+DEFAULT_GAINS = DualArmGains()
+
+
+class DualArmController:
+    """Both arms of Baxter under one strict hierarchy, rebuilt when the active tasks change.
+
+    Levels, highest first: joint limits (velocity bounds, with the velocity limits); table
+    clearance and manipulability of both gripper frames (inequalities); the relative pose of
+    the grippers while an object is held with both; the gripper poses of the arms that have a
+    target; the posture of every joint.
+
+    Args:
+        model: A model whose controlled joints include both arms.
+        solver: QP solver of the cascade.
+        table_height: World z of the table top [m].
+        gains: Tuning.
+    """
+
+    def __init__(
+        self,
+        model: RobotModel,
+        solver: QPSolver,
+        table_height: float,
+        gains: DualArmGains = DEFAULT_GAINS,
+    ) -> None:
+        self.model = model
+        self.gains = gains
+        self.cascade = Cascade(solver)
+        self.joint_limits = JointLimitTask(margin=gains.joint_margin)
+        self.safety: list[Task] = []
+        self.poses: dict[str, PoseTask] = {}
+        for arm in ARMS:
+            frame = GRIPPER_FRAMES[arm]
+            self.safety.append(TableTask(frame, table_height, gains.table_clearance))
+            self.safety.append(ManipulabilityTask(model, arm, frame, gains.manipulability_minimum))
+            self.poses[arm] = PoseTask(
+                frame,
+                gain=gains.pose_gain,
+                max_linear_speed=gains.max_linear_speed,
+                max_angular_speed=gains.max_angular_speed,
+            )
+        self.relative = RelativePoseTask(
+            GRIPPER_FRAMES["left"], GRIPPER_FRAMES["right"], gain=gains.relative_gain
+        )
+        self.posture = PostureTask(model, model.home(), gain=gains.posture_gain)
+        self.tracking: set[str] = set()
+        self.holding_with_both = False
+        self._hierarchy = self._build()
+
+    def track(self, arm: str, target: pin.SE3) -> None:
+        """Drives ``arm``'s gripper frame to ``target`` (world frame)."""
+        self.poses[arm].set_target(target)
+        if arm not in self.tracking:
+            self.tracking.add(arm)
+            self._hierarchy = self._build()
+
+    def release(self, arm: str) -> None:
+        """Stops driving ``arm``'s gripper pose (the posture task then moves it)."""
+        if arm in self.tracking:
+            self.tracking.discard(arm)
+            self._hierarchy = self._build()
+
+    def hold_object(self, held: bool) -> None:
+        """Turns on (capturing the current relative placement) or off the relative-pose task."""
+        if held:
+            self.relative.capture(self.model)
+        if held != self.holding_with_both:
+            self.holding_with_both = held
+            self._hierarchy = self._build()
+
+    def rest(self, arm: str, posture: np.ndarray | None = None) -> None:
+        """Sets the posture reference of ``arm``'s joints to ``posture`` [rad] (its seven
+        joints), or to the home posture when omitted."""
+        indices = self.model.arm_indices(arm)
+        target = self.posture.target.copy()
+        target[indices] = self.model.home()[indices] if posture is None else posture
+        self.posture.set_target(target)
+
+    @property
+    def hierarchy(self) -> Hierarchy:
+        return self._hierarchy
+
+    def step(self, q: np.ndarray, dt: float) -> CascadeResult:
+        """Joint velocities [rad/s] at configuration ``q`` [rad] for a step of ``dt`` [s]."""
+        self.model.update(q)
+        return self.cascade.solve(self._hierarchy, self.model, dt)
+
+    def _build(self) -> Hierarchy:
+        relative = [self.relative] if self.holding_with_both else []
+        poses = [self.poses[arm] for arm in ARMS if arm in self.tracking]
+        return Hierarchy([self.safety, relative, poses, [self.posture]], self.joint_limits)

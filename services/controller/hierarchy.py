@@ -1,0 +1,47 @@
+"""A task hierarchy: joint limits on top, then levels of tasks in strict priority order."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+
+from .joint_limit_task import JointLimitTask
+from .task import Task, TaskError
+
+__all__ = ["Hierarchy"]
+
+
+class Hierarchy:
+    """Levels of tasks, highest priority first, under the joint limits.
+
+    Args:
+        levels: Each level is a sequence of tasks of equal priority; empty levels are dropped.
+        joint_limits: The top level, applied as joint velocity bounds at every level (with
+            the velocity limits, which are always applied).
+
+    Raises:
+        TaskError: When a task appears twice.
+    """
+
+    def __init__(
+        self, levels: Sequence[Sequence[Task]], joint_limits: JointLimitTask | None = None
+    ) -> None:
+        self.levels: tuple[tuple[Task, ...], ...] = tuple(tuple(level) for level in levels if level)
+        self.joint_limits = joint_limits or JointLimitTask()
+        names = [task.name for task in self.tasks()]
+        repeated = sorted({name for name in names if names.count(name) > 1})
+        if repeated:
+            raise TaskError(f"hierarchy: tasks {repeated} appear more than once")
+
+    def tasks(self) -> Iterator[Task]:
+        """Every task of the levels, in priority order."""
+        for level in self.levels:
+            yield from level
+
+    def describe(self) -> str:
+        """One line per level, highest first: the task names."""
+        lines = [f"0: {self.joint_limits.name} (velocity bounds)"]
+        lines += [
+            f"{index}: {', '.join(task.name for task in level)}"
+            for index, level in enumerate(self.levels, start=1)
+        ]
+        return "\n".join(lines)

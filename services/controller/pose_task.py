@@ -1,0 +1,88 @@
+"""End-effector pose (equality): a frame of the robot to a target placement in the world."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .model import RobotModel
+from .task import EqualityTask, TaskError, TaskRows
+
+__all__ = ["PoseTask", "pose_error", "saturate"]
+
+_ACTIVE = np.ones(6)
+
+
+class PoseTask(EqualityTask):
+    """``frame`` to ``target``: six rows, linear [m/s] then angular [rad/s] in world axes.
+
+    Args:
+        frame: Frame name in the model.
+        target: Target placement in the world frame; set later with :meth:`set_target`.
+        gain: Rate of convergence [1/s] (``1 / dt`` closes the error in one step).
+        max_linear_speed: Cap on the commanded frame speed [m/s].
+        max_angular_speed: Cap on the commanded angular speed [rad/s].
+    """
+
+    def __init__(
+        self,
+        frame: str,
+        target: pin.SE3 | None = None,
+        gain: float = 2.0,
+        max_linear_speed: float = np.inf,
+        max_angular_speed: float = np.inf,
+    ) -> None:
+        if not gain > 0 or not max_linear_speed > 0 or not max_angular_speed > 0:
+            raise TaskError(f"pose task {frame}: gain and speed caps must be > 0")
+        self.name = f"pose:{frame}"
+        self.frame = frame
+        self.gain = gain
+        self.max_linear_speed = max_linear_speed
+        self.max_angular_speed = max_angular_speed
+        self.set_target(pin.SE3.Identity() if target is None else target)
+
+    def set_target(self, target: pin.SE3) -> None:
+        """Sets the target placement (world frame)."""
+        if not (np.all(np.isfinite(target.translation)) and np.all(np.isfinite(target.rotation))):
+            raise TaskError(f"{self.name}: target is not finite")
+        self.target = target.copy()
+        self._position = target.translation.copy()
+        self._rotation = target.rotation.copy()
+
+    def error(self, model: RobotModel) -> np.ndarray:
+        return pose_error(model.frame_pose(self.frame), self.target)
+
+    def rows(self, model: RobotModel, dt: float) -> TaskRows:
+        pose, jacobian = model.frame(self.frame)
+        velocity = np.empty(6)
+        velocity[:3] = self._position - pose.translation
+        velocity[3:] = pin.log3(self._rotation @ pose.rotation.T)
+        velocity *= self.gain
+        if self.max_linear_speed < np.inf or self.max_angular_speed < np.inf:
+            velocity = saturate(velocity, self.max_linear_speed, self.max_angular_speed)
+        return TaskRows(jacobian, velocity, velocity, _ACTIVE)
+
+
+def pose_error(current: pin.SE3, target: pin.SE3) -> np.ndarray:
+    """(target - current position [m], rotation vector from current to target [rad]), both in
+    world axes: the twist that closes the error in unit time, to first order."""
+    return np.concatenate(
+        (
+            target.translation - current.translation,
+            pin.log3(target.rotation @ current.rotation.T),
+        )
+    )
+
+
+def saturate(twist: np.ndarray, max_linear: float, max_angular: float) -> np.ndarray:
+    """``twist`` with its linear and angular parts scaled down to the caps, direction kept."""
+    linear = np.linalg.norm(twist[:3])
+    angular = np.linalg.norm(twist[3:])
+    if linear <= max_linear and angular <= max_angular:
+        return twist
+    scaled = twist.copy()
+    if linear > max_linear:
+        scaled[:3] *= max_linear / linear
+    if angular > max_angular:
+        scaled[3:] *= max_angular / angular
+    return scaled

@@ -1,0 +1,54 @@
+"""Posture (equality, lowest level): joints towards a reference configuration."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .model import RobotModel
+from .task import EqualityTask, TaskError, TaskRows
+
+__all__ = ["PostureTask"]
+
+
+class PostureTask(EqualityTask):
+    """Joints ``joints`` (all controlled joints by default) towards ``target`` [rad].
+
+    Args:
+        model: The model the task is for (fixes the joint order).
+        target: Reference configuration, one value per controlled joint [rad].
+        gain: Rate of convergence [1/s].
+        joints: Names of the joints the task acts on.
+    """
+
+    def __init__(
+        self,
+        model: RobotModel,
+        target: np.ndarray,
+        gain: float = 1.0,
+        joints: Sequence[str] | None = None,
+    ) -> None:
+        if not gain > 0:
+            raise TaskError(f"posture: gain {gain} must be > 0")
+        self.indices = np.array(
+            [model.index(joint) for joint in joints] if joints else range(model.size)
+        )
+        self.name = "posture" if joints is None else f"posture:{joints[0]}..{joints[-1]}"
+        self.gain = gain
+        self._selection = np.eye(model.size)[self.indices]
+        self.set_target(target)
+
+    def set_target(self, target: np.ndarray) -> None:
+        """Sets the reference configuration [rad] (one value per controlled joint)."""
+        target = np.asarray(target, dtype=float)
+        if target.shape != (self._selection.shape[1],) or not np.all(np.isfinite(target)):
+            raise TaskError(f"{self.name}: target needs {self._selection.shape[1]} finite values")
+        self.target = target.copy()
+
+    def error(self, model: RobotModel) -> np.ndarray:
+        return (self.target - model.q)[self.indices]
+
+    def rows(self, model: RobotModel, dt: float) -> TaskRows:
+        velocity = self.gain * self.error(model)
+        return TaskRows(self._selection, velocity, velocity, np.ones(self.indices.shape[0]))

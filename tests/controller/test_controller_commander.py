@@ -1,0 +1,169 @@
+"""The paper's commands, closed-loop on the sim's kinematic backend (in process)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from controller_support import Loop
+
+from tandem.controller import Report
+from tandem.messages import HumanHand, RobotCommand
+
+
+def command(id: str, name: str, arm: str = "right", **fields) -> RobotCommand:
+    return RobotCommand(id=id, command=name, arm=arm, **fields)  # type: ignore[arg-type]
+
+
+def statuses(reports: list[Report]) -> list[str]:
+    return [report.status for report in reports]
+
+
+def gripper_error(loop: Loop, arm: str, name: str) -> float:
+    loop.model.update(loop.q())
+    current = loop.model.frame_pose(f"{arm}_gripper").translation
+    return float(np.linalg.norm(current - loop.cell.pose(arm, name).translation))
+
+
+@pytest.fixture
+def loop() -> Loop:
+    return Loop()
+
+
+def test_position_reaches_a_named_pose_within_the_limits(loop: Loop) -> None:
+    reports = loop.run(command("a", "position", pose="plate_approach"))
+    assert statuses(reports) == ["accepted", "running", "succeeded"]
+    assert gripper_error(loop, "right", "plate_approach") < 3e-3
+    assert loop.max_speed_ratio <= 1.0
+    assert loop.controller.cascade.failures == 0
+
+
+def test_bad_commands_are_rejected_and_never_move_the_robot(loop: Loop) -> None:
+    loop.step()
+    before = loop.q()
+    bad = [
+        (command("u", "position", pose="moon"), "unknown pose 'moon'"),
+        (command("o", "grasp", object="anvil"), "unknown object 'anvil'"),
+        (command("f", "grasp", object="fixture"), "no grasp point"),
+        (command("n", "position"), "exactly one of pose and target"),
+        (command("r", "position", target=(2.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)), "cannot reach"),
+        (command("t", "position", target=(0.7, -0.4, -0.6, 0.0, 0.0, 1.0, 0.0)), "cannot reach"),
+        (command("q", "position", target=(0.7, -0.4, 0.0, 0.0, 0.0, 0.0, 0.0)), "quaternion"),
+        (command("h", "handover"), "does not hold anything"),
+    ]
+    for message, reason in bad:
+        reports = loop.run(message, limit_s=0.1)
+        assert statuses(reports) == ["failed"], reports
+        assert reason in reports[0].reason, reports[0].reason
+    for _ in range(50):
+        loop.step()
+    np.testing.assert_allclose(loop.q(), before, atol=1e-6)
+
+
+def test_resent_id_is_reported_not_started_again(loop: Loop) -> None:
+    first = command("same", "position", pose="plate_approach")
+    loop.run(first)
+    count = len(loop.reports)
+    again = loop.step([first])
+    assert again == [Report("same", "succeeded", "")]
+    assert len(loop.reports) == count + 1 and not loop.commander.running
+
+
+def test_new_command_preempts_and_stop_holds(loop: Loop) -> None:
+    loop.step([command("long", "position", pose="retreat")])
+    for _ in range(50):
+        loop.step()
+    reports = loop.step([command("other", "position", pose="plate_approach")])
+    assert Report("long", "cancelled", "pre-empted by other") in reports
+    for _ in range(50):
+        loop.step()
+    reports = loop.step([command("halt", "stop")])
+    assert Report("other", "cancelled", "stopped by halt") in reports
+    assert Report("halt", "succeeded", "") in reports
+    for _ in range(20):  # the hold settles what moved during the stop step
+        loop.step()
+    held = loop.q()
+    for _ in range(200):
+        loop.step()
+    np.testing.assert_allclose(loop.q(), held, atol=1e-4)
+
+
+def test_timeout_fails_with_the_remaining_error(loop: Loop) -> None:
+    reports = loop.run(command("slow", "position", pose="retreat", timeout_s=0.1))
+    assert reports[-1].status == "failed"
+    assert "timeout in phase move" in reports[-1].reason and "mm" in reports[-1].reason
+
+
+def test_grasp_both_arms_carry_then_leave(loop: Loop) -> None:
+    sequence = [
+        command("1", "position", pose="plate_approach"),
+        command("2", "position", pose="plate_pregrasp"),
+        command("3", "grasp", object="plate"),
+        command("4", "position", pose="plate_lift"),
+        command("5", "position", pose="plate_centre"),
+        command("6", "position", "left", pose="plate_second_approach"),
+        command("7", "position", "left", pose="plate_second_pregrasp"),
+        command("8", "grasp", "left", object="plate"),
+        command("9", "position", "both", pose="screw_pose"),
+        command("10", "hold", "both", object="plate"),
+        command("11", "leave", object="plate"),
+    ]
+    for message in sequence:
+        reports = loop.run(message)
+        assert reports[-1].status == "succeeded", (message, reports)
+        if message.id == "8":
+            assert loop.controller.holding_with_both
+    plate = {o.name: o for o in loop.backend.world_objects().objects}["plate"]
+    assert plate.held_by == "left_gripper"
+    assert gripper_error(loop, "left", "screw_pose") < 5e-3
+    assert loop.controller.cascade.failures == 0
+    assert loop.max_speed_ratio <= 1.0
+
+
+def test_handover_waits_for_the_human_then_opens(loop: Loop) -> None:
+    for message in (
+        command("1", "position", pose="plate_approach"),
+        command("2", "position", pose="plate_pregrasp"),
+        command("3", "grasp", object="plate"),
+    ):
+        assert loop.run(message)[-1].status == "succeeded"
+    loop.step([command("h", "handover", object="plate", timeout_s=10.0)])
+    while loop.commander.running and loop.commander.running["right"].phase == "move":
+        loop.step()
+    assert loop.commander.running["right"].phase == "offer"
+    hand = loop.model.frame_pose("right_gripper").translation
+    loop.hand(HumanHand(action="move", pose=(*hand, 1.0, 0.0, 0.0, 0.0)))
+    for _ in range(500):
+        loop.step()
+    loop.hand(HumanHand(action="take", object="plate"))
+    for _ in range(3000):
+        if loop.final("h"):
+            break
+        loop.step()
+    assert loop.final("h") == Report("h", "succeeded", "")
+    plate = {o.name: o for o in loop.backend.world_objects().objects}["plate"]
+    assert plate.held_by == "human"
+
+
+def test_handover_times_out_when_nobody_takes(loop: Loop) -> None:
+    for message in (
+        command("1", "position", pose="plate_approach"),
+        command("2", "position", pose="plate_pregrasp"),
+        command("3", "grasp", object="plate"),
+    ):
+        loop.run(message)
+    reports = loop.run(command("h", "handover", object="plate", timeout_s=4.0))
+    assert reports[-1].status == "failed" and "phase offer" in reports[-1].reason
+
+
+def test_initialise_returns_to_the_home_posture(loop: Loop) -> None:
+    loop.run(command("away", "position", pose="retreat"))
+    reports = loop.run(command("home", "initialise", "both"))
+    assert reports[-1].status == "succeeded"
+    assert np.abs(loop.q() - loop.model.home()).max() < 1e-2
+
+
+def test_fail_running_reports_the_reason(loop: Loop) -> None:
+    loop.step([command("m", "position", pose="retreat")])
+    reports = loop.commander.fail_running("joint state stale (80 ms old; limit 50 ms)")
+    assert reports == [Report("m", "failed", "joint state stale (80 ms old; limit 50 ms)")]
+    assert not loop.commander.running
