@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import signal
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -44,6 +45,7 @@ class Cell:
 
     def _on_command(self, command: RobotCommand, key: str) -> None:
         self.commands.append(command)
+        self.feedback.put(RobotFeedback(id=command.id, status="accepted"))  # as a controller
 
     def _on_state(self, state: PlannerState, key: str) -> None:
         self.states.append(state)
@@ -269,6 +271,25 @@ def test_bad_task_file_is_a_clear_error(router: Router, tmp_path: Path) -> None:
     _, stderr = process.communicate(timeout=30)
     assert process.returncode == 2
     assert str(task) in stderr
+
+
+def test_unacknowledged_commands_are_sent_again(router: Router, tmp_path: Path) -> None:
+    commands: list[RobotCommand] = []
+    planner = start_planner(router, tmp_path / "journal")
+    try:
+        with Bus("silent-controller", router.config) as bus:
+            bus.subscribe(TOPICS.robot_command, lambda command, key: commands.append(command))
+            assert wait_for(lambda: len(commands) >= 2, 5.0)  # no "accepted": sent again
+            assert commands[0] == commands[1]
+            bus.publisher(TOPICS.robot_feedback).put(
+                RobotFeedback(id=commands[0].id, status="accepted")
+            )
+            count = len(commands)
+            time.sleep(2.5)
+            assert len(commands) == count  # acknowledged: no more copies
+    finally:
+        planner.terminate()
+        planner.wait(timeout=10)
 
 
 def test_fuzzed_inputs_change_nothing(router: Router, cell: Cell, tmp_path: Path) -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,13 +38,18 @@ log = logging.getLogger("tandem.planner")
 ARMS = ("left", "right", "both")
 
 
+RESEND_S = 1.0
+"""A command no controller acknowledged is sent again after this long [s] (ids make it safe)."""
+
+
 @dataclass
 class Dispatched:
-    """A robot command sent and not finished yet."""
+    """A robot command sent and not finished yet; ``sent_at`` is a monotonic time [s]."""
 
     action: NextAction
     command: RobotCommand
     status: str = "sent"
+    sent_at: float = 0.0
 
 
 class PlannerService(Service):
@@ -107,12 +113,16 @@ class PlannerService(Service):
         self.bus.queryable(TOPICS.planner_state_query, lambda: self._state_message)
         self.on(TOPICS.gesture, self.on_gesture)
         self.on(TOPICS.robot_feedback, self.on_feedback)
-        for dispatched in self.dispatched.values():
-            # Resumed from the journal: the previous run may have died between journaling a
-            # command and sending it. Command ids are unique, so a controller that has it
-            # already ignores the copy.
-            self.command_publisher.put(dispatched.command)
         self._after_change()
+
+    def tick(self) -> None:
+        """Sends again the commands no controller acknowledged: they were sent before it was
+        up, or the previous run died between journaling and sending them. Command ids are
+        unique, so a controller that has one already ignores the copy."""
+        now = time.monotonic()
+        for dispatched in self.dispatched.values():
+            if dispatched.status == "sent" and now - dispatched.sent_at > RESEND_S:
+                self._send(dispatched)
 
     def health(self) -> Health:
         state = self._state_message
@@ -244,7 +254,7 @@ class PlannerService(Service):
             )
             self._apply(record)
             busy.add(action.agent)
-            self.command_publisher.put(command)
+            self._send(self.dispatched[command.id])
             log.info(
                 "robot: %s by %s on %s -> %s",
                 action.action,
@@ -253,6 +263,10 @@ class PlannerService(Service):
                 command.command,
             )
         self._publish_state()
+
+    def _send(self, dispatched: Dispatched) -> None:
+        dispatched.sent_at = time.monotonic()
+        self.command_publisher.put(dispatched.command)
 
     def _command_for(self, action: NextAction) -> RobotCommand | None:
         command = self.task.command(action.agent, action.action)
