@@ -77,11 +77,45 @@ def strategy_for(annotation: Any, bounds: Bounds | None = None) -> st.SearchStra
     raise TypeError(annotation)
 
 
+SAME_LENGTH = {  # types whose invariant wants arrays as long as a leading one
+    "JointCommand": ("names", ("velocities",)),
+    "JointState": ("names", ("positions", "velocities")),
+    "ImuBatch": ("stamps", ("acceleration",)),
+}
+
+
+def _item(annotation: Any) -> Any:
+    """The item type of ``tuple[T, ...]``, under any ``Annotated``."""
+    if get_origin(annotation) is Annotated:
+        annotation = get_args(annotation)[0]
+    return get_args(annotation)[0]
+
+
+@st.composite
+def _matched(draw: st.DrawFn, message_type: type[Message], fields: dict[str, Any]) -> Message:
+    hints = typing.get_type_hints(message_type, include_extras=True)
+    leader, followers = SAME_LENGTH[message_type.__name__]
+    values = {name: draw(fields[name]) for name in fields if name not in (leader, *followers)}
+    if leader == "stamps":
+        lead = sorted(draw(st.lists(st.floats(0, 1e6), max_size=4, unique=True)))
+    else:
+        lead = draw(st.lists(st.text(max_size=6), max_size=4, unique=True))
+    values[leader] = tuple(lead)
+    for name in followers:
+        item = strategy_for(_item(hints[name]))
+        values[name] = tuple(draw(st.lists(item, min_size=len(lead), max_size=len(lead))))
+    return message_type(**values)
+
+
 def instances(message_type: type[Message]) -> st.SearchStrategy[Message]:
     """Valid instances of a message type (those that also satisfy its invariant)."""
     hints = typing.get_type_hints(message_type, include_extras=True)
     names = [name for name, _, _ in message_type._schema().fields]
-    built = st.builds(message_type, **{name: strategy_for(hints[name]) for name in names})
+    fields = {name: strategy_for(hints[name]) for name in names}
+    if message_type.__name__ in SAME_LENGTH:
+        built = _matched(message_type, fields)
+    else:
+        built = st.builds(message_type, **fields)
     return built.filter(lambda message: message.invariant() is None)
 
 
