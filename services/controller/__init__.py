@@ -7,6 +7,7 @@ from .cell import GRASP_POINTS, GRIPPER_DOWN, Cell, CellError, Grasp, se3_from_p
 from .commander import Commander, CommandRejected, Report, Snapshot, Tolerances
 from .daqp_solver import DaqpSolver
 from .dual_arm import DualArmController, DualArmGains
+from .hierarchical_solver import HierarchicalProblem, HierarchicalSolver
 from .hierarchy import Hierarchy
 from .joint_limit_task import JointLimitTask
 from .manipulability_task import ManipulabilityTask, manipulability
@@ -36,6 +37,8 @@ __all__ = [
     "EqualityTask",
     "FrameKinematics",
     "Grasp",
+    "HierarchicalProblem",
+    "HierarchicalSolver",
     "Hierarchy",
     "InequalityTask",
     "JointLimitTask",

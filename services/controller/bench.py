@@ -76,7 +76,7 @@ def _run_cascade(solver: QPSolver, scenario: str) -> dict:
     posture = PostureTask(model, START, gain=1.0 / DT)
     hierarchy = Hierarchy([[pose], [posture]], JointLimitTask(gain=0.5 / DT))
     cascade = Cascade(solver)
-    return _drive(
+    result = _drive(
         model.lower,
         model.upper,
         model.velocity_limit,
@@ -86,6 +86,7 @@ def _run_cascade(solver: QPSolver, scenario: str) -> dict:
         lambda q: (model.update(q), model.frame_pose(FRAME))[1],
         lambda: cascade.failures,
     )
+    return {**result, "fallbacks": cascade.fallbacks}
 
 
 def _run_pink(scenario: str) -> dict:
@@ -200,6 +201,7 @@ def _run_full_stack(solver: QPSolver, steps: int = 400) -> dict:
         "full_stack_step_us_median": round(float(np.median(times_ns)) / 1e3, 1),
         "full_stack_step_us_p99": round(float(np.percentile(times_ns, 99)) / 1e3, 1),
         "full_stack_failures": controller.cascade.failures,
+        "full_stack_fallbacks": controller.cascade.fallbacks,
         "full_stack_levels": len(controller.hierarchy.levels) + 1,
         "full_stack_relative_error": float(relative),
     }
@@ -290,6 +292,7 @@ def format_report(report: dict) -> str:
         f"full dual-arm hierarchy ({report['full_stack_levels']} levels, DAQP): median"
         f" {report['full_stack_step_us_median']:.1f} us,"
         f" p99 {report['full_stack_step_us_p99']:.1f} us,"
-        f" failures {report['full_stack_failures']}"
+        f" failures {report['full_stack_failures']},"
+        f" fallbacks {report['full_stack_fallbacks']}"
     )
     return "\n".join(lines)

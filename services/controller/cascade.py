@@ -7,10 +7,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .hierarchical_solver import HierarchicalProblem, HierarchicalSolver
 from .hierarchy import Hierarchy
 from .model import RobotModel
 from .solver import QPProblem, QPSolver
-from .task import EqualityTask, Task, TaskRows
+from .task import Task, TaskRows
 
 __all__ = ["Cascade", "CascadeResult"]
 
@@ -33,44 +34,100 @@ class CascadeResult(NamedTuple):
 
 
 class Cascade:
-    """Solves a :class:`Hierarchy` level by level with one QP solver.
+    """Solves a :class:`Hierarchy` level by level.
 
     Level ``k`` minimises the squared residual of its equality rows plus the squared slack of
-    its inequality rows (``lower <= J x + w <= upper``), plus ``damping * |x|^2``, subject to
-    the joint velocity bounds and to every row of the levels above staying where that level
-    put it: within its own bounds if the level met them, else no worse than achieved
-    (``[min(lower, J x_k), max(upper, J x_k)]``). Rows whose activation is 0 are left out,
-    and a level with no row costs nothing.
+    its inequality rows (``lower <= J x + w <= upper``), subject to the joint velocity bounds
+    and to every row of the levels above staying where that level put it: within its own
+    bounds if the level met them, else no worse than achieved. Rows whose activation is 0
+    are left out, and a level with no row costs nothing.
+
+    With a :class:`HierarchicalSolver` (DAQP) the whole hierarchy is one solver call; its
+    rows are normalised to unit norm and regularised by the solver's soft-constraint weight.
+    If that call fails, or with any other solver, one QP is solved per level: cost
+    ``|J_eq x - r|^2 + |w|^2 + damping * |x|^2``, the rows above kept within
+    ``[min(lower, J x_k), max(upper, J x_k)]`` widened by ``tolerance``.
 
     Args:
         solver: The QP solver.
-        damping: Tikhonov regularisation of every level [dimensionless, relative to the task
-            scale]; keeps the QPs strictly convex near singularities.
-        tolerance: Width added to the kept rows, so that solver round-off in one level cannot
-            make the next infeasible (task units per second).
+        damping: Tikhonov regularisation of every level of the level-by-level QPs
+            [dimensionless, relative to the task scale]; keeps them strictly convex near
+            singularities.
+        tolerance: Width added to the kept rows of the level-by-level QPs, so that solver
+            round-off in one level cannot make the next infeasible (task units per second).
+        native: Use the solver's hierarchical mode when it has one.
+
+    Attributes:
+        failures: Steps on which a level's QP failed (the result then stops above it).
+        fallbacks: Steps on which the hierarchical call failed and the levels were solved
+            one by one instead.
     """
 
-    def __init__(self, solver: QPSolver, damping: float = 1e-6, tolerance: float = 1e-7) -> None:
+    def __init__(
+        self,
+        solver: QPSolver,
+        damping: float = 1e-6,
+        tolerance: float = 1e-7,
+        native: bool = True,
+    ) -> None:
         if not damping > 0 or not tolerance > 0:
             raise ValueError(f"cascade: damping {damping} and tolerance {tolerance} must be > 0")
         self.solver = solver
         self.damping = damping
         self.tolerance = tolerance
+        self.hierarchical = solver if native and isinstance(solver, HierarchicalSolver) else None
         self.failures = 0
+        self.fallbacks = 0
 
     def solve(self, hierarchy: Hierarchy, model: RobotModel, dt: float) -> CascadeResult:
         """Joint velocities for the configuration of ``model`` and a step of ``dt`` [s]."""
         if not dt > 0:
             raise ValueError(f"cascade: dt {dt} must be > 0")
-        n = model.size
         lower, upper = hierarchy.joint_limits.velocity_bounds(model, dt)
+        levels = [_level_rows(level, model, dt) for level in hierarchy.partition]
+        if self.hierarchical is not None:
+            x = self._solve_at_once(levels, lower, upper)
+            if x is not None:
+                return CascadeResult(
+                    np.minimum(np.maximum(x, lower), upper), len(levels), None, "solved"
+                )
+            self.fallbacks += 1
+        return self._solve_by_level(levels, lower, upper)
+
+    def _solve_at_once(
+        self, levels: list[_Level], lower: np.ndarray, upper: np.ndarray
+    ) -> np.ndarray | None:
+        """Every level in one call of the hierarchical solver; None if it fails."""
+        rows, lowers, uppers, shape = [], [lower], [upper], []
+        for equalities, inequalities in levels:
+            counts = [0, 0]
+            for kind, parts in enumerate((equalities, inequalities)):
+                for part in parts:
+                    rows.append(part.jacobian)
+                    lowers.append(part.lower)
+                    uppers.append(part.upper)
+                    counts[kind] += part.lower.shape[0]
+            if equalities or inequalities:
+                shape.append((counts[0], counts[1]))
+        if not rows:  # nothing active: stay still (or back inside a violated limit)
+            return np.minimum(np.maximum(0.0, lower), upper)
+        problem = HierarchicalProblem(
+            np.concatenate(rows), np.concatenate(lowers), np.concatenate(uppers), tuple(shape)
+        )
+        return self.hierarchical.solve_hierarchy(problem).x  # type: ignore[union-attr]
+
+    def _solve_by_level(
+        self, levels: list[_Level], lower: np.ndarray, upper: np.ndarray
+    ) -> CascadeResult:
+        n = lower.shape[0]
         x = np.minimum(np.maximum(0.0, lower), upper)  # zero, unless a limit is violated
         kept: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-        last = len(hierarchy.levels)
-        for index, level in enumerate(hierarchy.levels, start=1):
-            equality, inequality = _level_rows(level, model, dt)
-            if equality is None and inequality is None:
+        last = len(levels)
+        for index, (equalities, inequalities) in enumerate(levels, start=1):
+            if not equalities and not inequalities:
                 continue
+            equality = _stack(equalities, equality=True)
+            inequality = _stack(inequalities, equality=False)
             solution = self.solver.solve(self._problem(n, equality, inequality, lower, upper, kept))
             if solution.x is None:
                 self.failures += 1
@@ -147,26 +204,36 @@ def _empty_rows(size: int) -> np.ndarray:
 _Rows = tuple[np.ndarray, np.ndarray, np.ndarray] | tuple[None, None, None]
 
 
-def _level_rows(level: tuple[Task, ...], model: RobotModel, dt: float) -> tuple[_Rows, _Rows]:
-    """(Jacobian, reference, reference) of the equality rows and (Jacobian, lower, upper) of
-    the active inequality rows of one level; ``(None, None, None)`` for a part with no row."""
-    equalities: list[TaskRows] = []
+_Level = tuple[list[TaskRows], list[TaskRows]]
+
+
+def _level_rows(
+    level: tuple[tuple[Task, ...], tuple[Task, ...]], model: RobotModel, dt: float
+) -> _Level:
+    """The rows of the equality tasks and the active rows of the inequality tasks of one
+    level (given as its equality and inequality tasks)."""
+    equality_tasks, inequality_tasks = level
+    equalities = [task.rows(model, dt) for task in equality_tasks]
     inequalities: list[TaskRows] = []
-    for task in level:
+    for task in inequality_tasks:
         rows = task.rows(model, dt)
-        if isinstance(task, EqualityTask):
-            equalities.append(rows)
-        elif rows.activation.max() > 0.0:
-            active = rows.activation > 0.0
+        activation = rows.activation
+        if activation.shape[0] == 1:  # one row (table, dexterity): no NumPy reduction
+            if activation[0] > 0.0:
+                inequalities.append(rows)
+        elif activation.max() > 0.0:
+            active = activation > 0.0
             if not active.all():
                 rows = TaskRows(
                     rows.jacobian[active], rows.lower[active], rows.upper[active], _EMPTY
                 )
             inequalities.append(rows)
-    return _stack(equalities, equality=True), _stack(inequalities, equality=False)
+    return equalities, inequalities
 
 
 def _stack(parts: list[TaskRows], equality: bool) -> _Rows:
+    """(Jacobian, reference, reference) of equality rows or (Jacobian, lower, upper) of
+    inequality rows, stacked; ``(None, None, None)`` for no row."""
     if not parts:
         return None, None, None
     if len(parts) == 1:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import daqp
 import numpy as np
 
+from .hierarchical_solver import HierarchicalProblem, HierarchicalSolver
 from .solver import QPProblem, QPSolution, QPSolver
 
 __all__ = ["DaqpSolver"]
@@ -22,14 +23,23 @@ _STATUS = {
 }
 
 
-class DaqpSolver(QPSolver):
+class DaqpSolver(QPSolver, HierarchicalSolver):
     """DAQP through ``daqp.solve`` (its default settings); equality rows get DAQP's equality
-    sense, infinite bounds are DAQP's "no bound"."""
+    sense, infinite bounds are DAQP's "no bound".
+
+    :meth:`solve_hierarchy` uses DAQP's hierarchical mode (``break_points``): every level is
+    a block of soft constraints whose slack DAQP minimises, then fixes, before the next
+    level, all in one C call. DAQP scales each row to unit norm first, so the slack of a
+    level is measured on normalised rows.
+    """
 
     name = "daqp"
 
     def __init__(self) -> None:
+        # sense flags and break points by problem structure; daqp.solve only reads them
         self._senses: dict[tuple[int, int, int], np.ndarray] = {}
+        self._hierarchies: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._identity: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def solve(self, problem: QPProblem) -> QPSolution:
         H, c, A, b, G, g_lower, g_upper, lower, upper = problem
@@ -46,12 +56,39 @@ class DaqpSolver(QPSolver):
             rows, upper_bounds, lower_bounds = G, upper, lower
         key = (n, equalities, upper_bounds.shape[0])
         sense = self._senses.get(key)
-        if sense is None:  # daqp.solve reads the array and leaves it as it was
+        if sense is None:
             sense = self._senses[key] = np.zeros(key[2], dtype=np.int32)
             sense[n : n + equalities] = _EQUALITY
         x, _, exitflag, info = daqp.solve(H, c, rows, upper_bounds, lower_bounds, sense)
-        if exitflag >= 1:
-            return QPSolution(x, "solved", int(info["iterations"]))
-        return QPSolution(
-            None, _STATUS.get(exitflag, f"exit flag {exitflag}"), int(info["iterations"])
-        )
+        return _solution(x, exitflag, info)
+
+    def solve_hierarchy(self, problem: HierarchicalProblem) -> QPSolution:
+        A, lower, upper, levels = problem
+        n = A.shape[1]
+        key = (n, levels)
+        cached = self._hierarchies.get(key)
+        if cached is None:
+            cached = self._hierarchies[key] = _sense_and_breaks(n, levels)
+        sense, breaks = cached
+        cost = self._identity.get(n)
+        if cost is None:  # minimum-norm regularisation of every level
+            cost = self._identity[n] = (np.eye(n), np.zeros(n))
+        x, _, exitflag, info = daqp.solve(cost[0], cost[1], A, upper, lower, sense, breaks)
+        return _solution(x, exitflag, info)
+
+
+def _sense_and_breaks(n: int, levels: tuple[tuple[int, int], ...]) -> tuple[np.ndarray, np.ndarray]:
+    """DAQP's sense flags (equality rows marked) and break points (end of each level, the
+    bounds being the first level)."""
+    sense = np.zeros(n + sum(e + i for e, i in levels), dtype=np.int32)
+    breaks = [n]
+    for equalities, inequalities in levels:
+        sense[breaks[-1] : breaks[-1] + equalities] = _EQUALITY
+        breaks.append(breaks[-1] + equalities + inequalities)
+    return sense, np.array(breaks, dtype=np.int32)
+
+
+def _solution(x: np.ndarray, exitflag: int, info: dict) -> QPSolution:
+    if exitflag >= 1:
+        return QPSolution(x, "solved", int(info["iterations"]))
+    return QPSolution(None, _STATUS.get(exitflag, f"exit flag {exitflag}"), int(info["iterations"]))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 
 from .joint_limit_task import JointLimitTask
-from .task import Task, TaskError
+from .task import EqualityTask, Task, TaskError
 
 __all__ = ["Hierarchy"]
 
@@ -27,6 +27,14 @@ class Hierarchy:
     ) -> None:
         self.levels: tuple[tuple[Task, ...], ...] = tuple(tuple(level) for level in levels if level)
         self.joint_limits = joint_limits or JointLimitTask()
+        # (equality tasks, inequality tasks) of each level, split once rather than per step
+        self.partition: tuple[tuple[tuple[Task, ...], tuple[Task, ...]], ...] = tuple(
+            (
+                tuple(task for task in level if isinstance(task, EqualityTask)),
+                tuple(task for task in level if not isinstance(task, EqualityTask)),
+            )
+            for level in self.levels
+        )
         names = [task.name for task in self.tasks()]
         repeated = sorted({name for name in names if names.count(name) > 1})
         if repeated:

@@ -9,6 +9,8 @@ from .task import InequalityTask, TaskRows
 
 __all__ = ["JointLimitTask"]
 
+_Sides = tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]
+
 
 class JointLimitTask(InequalityTask):
     """Keeps every joint inside its URDF range, shrunk by ``margin``.
@@ -32,19 +34,38 @@ class JointLimitTask(InequalityTask):
         if margin < 0:
             raise ValueError(f"joint limits: margin {margin} must be >= 0")
         self.margin = margin
+        self._model: RobotModel | None = None
+        self._constants: _Sides = ()  # type: ignore[assignment]
 
     def velocity_bounds(self, model: RobotModel, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) joint velocity bounds [rad/s] for a step of ``dt`` [s]."""
-        vmax = model.velocity_limit
-        below = model.q - (model.lower + self.margin)  # margin to the lower limit [rad]
-        above = (model.upper - self.margin) - model.q
-        if np.minimum(below, above).min() >= self.band >= dt * model.velocity_limit_max:
-            return -vmax, vmax  # every row inactive, and no step can reach a limit
-        lower, _ = self.bound(below, vmax)
-        upper, _ = self.bound(above, vmax)
-        lower = np.minimum(np.maximum(np.maximum(lower, -below / dt), -vmax), vmax)
-        upper = -np.minimum(np.maximum(np.maximum(upper, -above / dt), -vmax), vmax)
+        # both sides of every joint at once: margins [q - lower; upper - q] [rad]
+        selection, offset, rate_limit, free = self._sides(model)
+        margin = selection @ model.q + offset
+        if margin.min() >= self.band >= dt * model.velocity_limit_max:
+            return free  # every row inactive, and no step can reach a limit
+        rate, _ = self.bound(margin, rate_limit)  # lowest rate of each margin [rad/s]
+        rate = np.minimum(
+            np.maximum(np.maximum(rate, margin * (-1.0 / dt)), -rate_limit), rate_limit
+        )
+        n = model.size
+        lower, upper = rate[:n], -rate[n:]
         return lower, np.maximum(upper, lower)
+
+    def _sides(self, model: RobotModel) -> _Sides:
+        """For ``model`` (computed once): the 2n x n map and the offset from ``q`` to the
+        margins of both sides, the velocity limit of each side, and the bounds far from
+        every limit (the velocity limits)."""
+        if self._model is not model:
+            n = model.size
+            self._model = model
+            self._constants = (
+                np.vstack((np.eye(n), -np.eye(n))),
+                np.concatenate((-(model.lower + self.margin), model.upper - self.margin)),
+                np.concatenate((model.velocity_limit, model.velocity_limit)),
+                (-model.velocity_limit, model.velocity_limit.copy()),
+            )
+        return self._constants
 
     def error(self, model: RobotModel) -> np.ndarray:
         below = model.q - (model.lower + self.margin)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from tandem.baxter import ARM_JOINTS
@@ -45,14 +47,19 @@ class ManipulabilityTask(InequalityTask):
         self.frame = frame
         self.minimum = minimum
         self.chain = np.array([model.index(joint) for joint in ARM_JOINTS[arm]])
+        # the arm's Jacobian columns: a view when they are contiguous (the usual case)
+        first = int(self.chain[0])
+        contiguous = bool((self.chain == np.arange(first, first + self.chain.shape[0])).all())
+        self._zero: np.ndarray | None = None
+        self._columns = slice(first, first + self.chain.shape[0]) if contiguous else self.chain
 
     def error(self, model: RobotModel) -> np.ndarray:
-        jacobian = model.frame(self.frame).jacobian[:, self.chain]
+        jacobian = model.frame(self.frame).jacobian[:, self._columns]
         return np.minimum(np.array([manipulability(jacobian)]) - self.minimum, 0.0)
 
     def value_and_gradient(self, model: RobotModel) -> tuple[float, np.ndarray]:
         """The measure and its gradient over the controlled joints (zero off the arm)."""
-        jacobian = model.frame(self.frame).jacobian[:, self.chain]
+        jacobian = model.frame(self.frame).jacobian[:, self._columns]
         value = manipulability(jacobian)
         return value, self._gradient(model, jacobian, value)
 
@@ -75,18 +82,24 @@ class ManipulabilityTask(InequalityTask):
         return gradient
 
     def rows(self, model: RobotModel, dt: float) -> TaskRows:
-        jacobian = model.frame(self.frame).jacobian[:, self.chain]
+        jacobian = model.frame(self.frame).jacobian[:, self._columns]
         value = manipulability(jacobian)
-        margin = np.array([value - self.minimum])
-        if margin[0] >= self.band:  # inactive: the gradient is not needed
-            return TaskRows(np.zeros((1, model.size)), margin, _UNBOUNDED, _INACTIVE)
+        margin = value - self.minimum
+        if margin >= self.band:  # inactive: the gradient is not needed, bounds nothing
+            return TaskRows(self._zero_row(model), _UNBOUNDED_BELOW, _UNBOUNDED, _INACTIVE)
         gradient = self._gradient(model, jacobian, value)
-        max_rate = np.abs(gradient) @ model.velocity_limit
-        lower, activation = self.bound(margin, np.array([max_rate]))
-        return TaskRows(gradient[None, :], lower, _UNBOUNDED, activation)
+        max_rate = float(np.abs(gradient) @ model.velocity_limit)
+        lower, activation = self.scalar_bound(margin, max_rate)
+        return TaskRows(gradient[None, :], np.array([lower]), _UNBOUNDED, np.array([activation]))
+
+    def _zero_row(self, model: RobotModel) -> np.ndarray:
+        if self._zero is None or self._zero.shape[1] != model.size:
+            self._zero = np.zeros((1, model.size))
+        return self._zero
 
 
 _UNBOUNDED = np.full(1, np.inf)
+_UNBOUNDED_BELOW = np.full(1, -np.inf)
 _INACTIVE = np.zeros(1)
 
 
@@ -101,4 +114,4 @@ _LAST = [2, 0, 1]
 
 def manipulability(jacobian: np.ndarray) -> float:
     """Yoshikawa's measure ``sqrt(det(J J^T))`` of a Jacobian (0 at a singularity)."""
-    return float(np.sqrt(max(np.linalg.det(jacobian @ jacobian.T), 0.0)))
+    return math.sqrt(max(float(np.linalg.det(jacobian @ jacobian.T)), 0.0))

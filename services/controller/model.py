@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
@@ -116,12 +117,13 @@ class RobotModel:
 
     def update(self, q: np.ndarray) -> None:
         """Sets the configuration [rad] and computes placements and joint Jacobians."""
-        q = np.asarray(q, dtype=float)
-        if q.shape != (self.size,) or not np.all(np.isfinite(q)):
+        q = np.array(q, dtype=float)  # a copy: the caller may change its array
+        # q @ q is finite exactly when every entry is (below 1e154 rad), and costs one call
+        if q.shape != (self.size,) or not math.isfinite(q @ q):
             raise ModelError(f"configuration of shape {q.shape} (need {self.size} finite values)")
-        self.q = q.copy()
+        self.q = q
         self._frames.clear()
-        tree_q = self.q if self._tree_ordered else q[self._to_tree]
+        tree_q = q if self._tree_ordered else q[self._to_tree]
         pin.computeJointJacobians(self.model, self.data, tree_q)
         pin.updateFramePlacements(self.model, self.data)
 

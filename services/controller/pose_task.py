@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -39,6 +41,7 @@ class PoseTask(EqualityTask):
         self.gain = gain
         self.max_linear_speed = max_linear_speed
         self.max_angular_speed = max_angular_speed
+        self._capped = max_linear_speed < np.inf or max_angular_speed < np.inf
         self.set_target(pin.SE3.Identity() if target is None else target)
 
     def set_target(self, target: pin.SE3) -> None:
@@ -58,7 +61,7 @@ class PoseTask(EqualityTask):
         velocity[:3] = self._position - pose.translation
         velocity[3:] = pin.log3(self._rotation @ pose.rotation.T)
         velocity *= self.gain
-        if self.max_linear_speed < np.inf or self.max_angular_speed < np.inf:
+        if self._capped:
             velocity = saturate(velocity, self.max_linear_speed, self.max_angular_speed)
         return TaskRows(jacobian, velocity, velocity, _ACTIVE)
 
@@ -76,8 +79,8 @@ def pose_error(current: pin.SE3, target: pin.SE3) -> np.ndarray:
 
 def saturate(twist: np.ndarray, max_linear: float, max_angular: float) -> np.ndarray:
     """``twist`` with its linear and angular parts scaled down to the caps, direction kept."""
-    linear = np.linalg.norm(twist[:3])
-    angular = np.linalg.norm(twist[3:])
+    linear = math.sqrt(twist[:3] @ twist[:3])  # np.linalg.norm costs several times more
+    angular = math.sqrt(twist[3:] @ twist[3:])
     if linear <= max_linear and angular <= max_angular:
         return twist
     scaled = twist.copy()

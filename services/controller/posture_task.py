@@ -37,6 +37,8 @@ class PostureTask(EqualityTask):
         self.name = "posture" if joints is None else f"posture:{joints[0]}..{joints[-1]}"
         self.gain = gain
         self._selection = np.eye(model.size)[self.indices]
+        self._every_joint = joints is None
+        self._active = np.ones(self.indices.shape[0])
         self.set_target(target)
 
     def set_target(self, target: np.ndarray) -> None:
@@ -47,8 +49,10 @@ class PostureTask(EqualityTask):
         self.target = target.copy()
 
     def error(self, model: RobotModel) -> np.ndarray:
-        return (self.target - model.q)[self.indices]
+        error = self.target - model.q
+        return error if self._every_joint else error[self.indices]
 
     def rows(self, model: RobotModel, dt: float) -> TaskRows:
-        velocity = self.gain * self.error(model)
-        return TaskRows(self._selection, velocity, velocity, np.ones(self.indices.shape[0]))
+        velocity = self.error(model)
+        velocity *= self.gain
+        return TaskRows(self._selection, velocity, velocity, self._active)

@@ -53,5 +53,9 @@ class RelativePoseTask(EqualityTask):
         lever = desired.translation - leader_pose.translation  # leader origin -> desired origin
         jacobian = follower_jacobian - leader_jacobian
         jacobian[:3] += pin.skew(lever) @ leader_jacobian[3:]
-        velocity = self.gain * pose_error(follower_pose, desired)
-        return TaskRows(jacobian, velocity, velocity, np.ones(6))
+        velocity = pose_error(follower_pose, desired)
+        velocity *= self.gain
+        return TaskRows(jacobian, velocity, velocity, _ACTIVE)
+
+
+_ACTIVE = np.ones(6)

@@ -44,6 +44,14 @@ class TableTask(InequalityTask):
     def rows(self, model: RobotModel, dt: float) -> TaskRows:
         pose, jacobian = model.frame(self.frame)
         row = jacobian[2:3]
-        max_rate = np.abs(row) @ model.velocity_limit
-        lower, activation = self.bound(pose.translation[2:3] - self.minimum, max_rate)
-        return TaskRows(row, lower, np.full(1, np.inf), activation)
+        margin = float(pose.translation[2]) - self.minimum
+        if margin >= self.band:  # inactive: bounds nothing
+            return TaskRows(row, _UNBOUNDED_BELOW, _UNBOUNDED, _INACTIVE)
+        max_rate = float(np.abs(row[0]) @ model.velocity_limit)
+        lower, activation = self.scalar_bound(margin, max_rate)
+        return TaskRows(row, np.array([lower]), _UNBOUNDED, np.array([activation]))
+
+
+_UNBOUNDED = np.full(1, np.inf)
+_UNBOUNDED_BELOW = np.full(1, -np.inf)
+_INACTIVE = np.zeros(1)

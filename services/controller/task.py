@@ -75,8 +75,15 @@ class InequalityTask(Task):
         """Lower bound on the rate of ``value`` and activation, from ``margin = value -
         minimum`` and the largest rate the velocity limits allow (``max_rate``, > 0)."""
         activation = smooth_step(1.0 - margin / self.band)
-        lower = -(1.0 - activation) * max_rate - activation * self.gain * margin
+        lower = activation * (max_rate - self.gain * margin) - max_rate
         return lower, activation
+
+    def scalar_bound(self, margin: float, max_rate: float) -> tuple[float, float]:
+        """:meth:`bound` of a single row in Python floats (NumPy's per-call cost dwarfs the
+        arithmetic of a one-element array)."""
+        t = min(max(1.0 - margin / self.band, 0.0), 1.0)
+        activation = t * t * (3.0 - 2.0 * t)
+        return activation * (max_rate - self.gain * margin) - max_rate, activation
 
 
 def smooth_step(t: np.ndarray) -> np.ndarray:

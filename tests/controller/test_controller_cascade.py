@@ -16,6 +16,7 @@ from tandem.controller import (
     PoseTask,
     PostureTask,
     ProxqpSolver,
+    QPSolution,
     RobotModel,
     TableTask,
 )
@@ -136,3 +137,45 @@ def test_dual_arm_hierarchy_carries_a_held_object_rigidly() -> None:
         error = model.frame_pose(f"{arm}_gripper").translation - targets[arm].translation
         assert np.linalg.norm(error) < 2e-3
     assert "relative" in controller.hierarchy.describe()
+
+
+class _FailingHierarchy(DaqpSolver):
+    """DAQP whose hierarchical call always fails: the cascade must solve level by level."""
+
+    def solve_hierarchy(self, problem):
+        return QPSolution(None, "primal infeasible", 0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_one_call_hierarchy_matches_the_level_by_level_cascade(seed: int) -> None:
+    model = right_arm()
+    rng = np.random.default_rng(seed)
+    q = START + rng.uniform(-0.3, 0.3, model.size)
+    model.update(q)
+    hand = model.frame_pose("right_gripper")
+    target = hand * pin.SE3(pin.exp3(rng.normal(scale=0.1, size=3)), rng.normal(scale=0.03, size=3))
+    hierarchy = Hierarchy(
+        [
+            [TableTask("right_gripper", hand.translation[2] - 0.03, clearance=0.0, band=0.05)],
+            [PoseTask("right_gripper", target, gain=5.0)],
+            [PostureTask(model, START, gain=2.0)],
+        ]
+    )
+    at_once = Cascade(DaqpSolver())
+    result = at_once.solve(hierarchy, model, 0.002)
+    by_level = Cascade(DaqpSolver(), native=False).solve(hierarchy, model, 0.002)
+    assert result.failed_level is None and at_once.fallbacks == 0
+    np.testing.assert_allclose(result.velocity, by_level.velocity, atol=1e-4)
+
+
+def test_failed_hierarchical_call_falls_back_to_level_by_level() -> None:
+    model = right_arm()
+    model.update(START)
+    target = model.frame_pose(FRAME) * pin.SE3(np.eye(3), np.array([0.02, 0.0, 0.01]))
+    hierarchy = Hierarchy([[PoseTask(FRAME, target, gain=5.0)], [PostureTask(model, START)]])
+    cascade = Cascade(_FailingHierarchy())
+    result = cascade.solve(hierarchy, model, 0.002)
+    expected = Cascade(DaqpSolver(), native=False).solve(hierarchy, model, 0.002)
+    assert cascade.fallbacks == 1 and cascade.failures == 0
+    assert result.failed_level is None
+    np.testing.assert_allclose(result.velocity, expected.velocity, atol=1e-12)
