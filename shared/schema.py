@@ -15,6 +15,7 @@ never leaves a process either.
 from __future__ import annotations
 
 import math
+import numbers
 import types
 import typing
 from collections.abc import Callable
@@ -83,11 +84,10 @@ def _number(kind: type, bounds: Bounds | None) -> Converter:
     isfinite = math.isfinite
 
     def convert_float(value: Any, path: str) -> float:
-        value_type = type(value)
-        if value_type is not float:
-            if value_type is not int:
+        if type(value) is not float:
+            if not isinstance(value, numbers.Real) or isinstance(value, bool):
                 raise _FieldError(path, f"expected a number, got {_describe(value)}")
-            value = float(value)
+            value = float(value)  # int, or a numpy scalar on the way out
         if not isfinite(value):
             raise _FieldError(path, f"must be finite, got {value}")
         if bounded and not low <= value <= high:
@@ -96,7 +96,9 @@ def _number(kind: type, bounds: Bounds | None) -> Converter:
 
     def convert_int(value: Any, path: str) -> int:
         if type(value) is not int:
-            raise _FieldError(path, f"expected an integer, got {_describe(value)}")
+            if not isinstance(value, numbers.Integral) or isinstance(value, bool):
+                raise _FieldError(path, f"expected an integer, got {_describe(value)}")
+            value = int(value)  # a numpy integer on the way out
         if not INT_MIN <= value <= INT_MAX:
             raise _FieldError(path, f"{value} does not fit in 64 bits")
         if bounded and not low <= value <= high:
@@ -402,8 +404,7 @@ class Message:
         """The message as plain data, every field checked against the schema."""
         data: dict[str, Any] = {}
         for name, convert, nested in self._schema().fields:
-            value = getattr(self, name)
-            convert(value, prefix + name)
+            value = convert(getattr(self, name), prefix + name)
             data[name] = _plain(value) if nested else value
         if self._schema().has_invariant:
             problem = self.invariant()

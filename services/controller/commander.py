@@ -271,6 +271,11 @@ class Commander:
         if action.phase == "close":
             for arm in action.arms:
                 self.closure[GRIPPERS[arm]] = CLOSED
+            holding = action.object is not None and all(
+                self.held[arm] == action.object for arm in action.arms
+            )
+            if kind == "hold" and holding:
+                return "succeeded", ""  # held since its grasp: fingers on a tab may read < 0.8
             if not all(snapshot.grippers.get(GRIPPERS[arm], 0.0) >= GRASPED for arm in action.arms):
                 return None
             if kind == "grasp":
