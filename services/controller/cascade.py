@@ -87,10 +87,9 @@ class Cascade:
         levels = [_level_rows(level, model, dt) for level in hierarchy.partition]
         if self.hierarchical is not None:
             x = self._solve_at_once(levels, lower, upper)
-            if x is not None:
-                return CascadeResult(
-                    np.minimum(np.maximum(x, lower), upper), len(levels), None, "solved"
-                )
+            if x is not None:  # onto the bounds exactly (DAQP meets them to about 1e-6)
+                np.maximum(x, lower, out=x)
+                return CascadeResult(np.minimum(x, upper, out=x), len(levels), None, "solved")
             self.fallbacks += 1
         return self._solve_by_level(levels, lower, upper)
 

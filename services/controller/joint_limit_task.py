@@ -9,7 +9,9 @@ from .task import InequalityTask, TaskRows
 
 __all__ = ["JointLimitTask"]
 
-_Sides = tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]]
+_Sides = tuple[
+    np.ndarray, np.ndarray, list[float], np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]
+]
 
 
 class JointLimitTask(InequalityTask):
@@ -38,31 +40,50 @@ class JointLimitTask(InequalityTask):
         self._constants: _Sides = ()  # type: ignore[assignment]
 
     def velocity_bounds(self, model: RobotModel, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """(lower, upper) joint velocity bounds [rad/s] for a step of ``dt`` [s]."""
-        # both sides of every joint at once: margins [q - lower; upper - q] [rad]
-        selection, offset, rate_limit, free = self._sides(model)
-        margin = selection @ model.q + offset
-        if margin.min() >= self.band >= dt * model.velocity_limit_max:
+        """(lower, upper) joint velocity bounds [rad/s] for a step of ``dt`` [s].
+
+        Both sides of every joint at once, as margins ``[q - lower; upper - q]`` [rad]. A
+        side outside the band has activation 0, so its lowest rate is the velocity limit,
+        capped so that one step cannot cross the limit: a few vector operations for all of
+        them. The sides inside the band (usually a few) get the activation bound of
+        :meth:`~tandem.controller.task.InequalityTask.scalar_bound` in Python floats, which
+        costs less than a dozen more NumPy calls on the whole vector.
+        """
+        selection, offset, limits, negative_limit, limit, free = self._sides(model)
+        margin = selection.dot(model.q)
+        margin += offset
+        band = self.band
+        if np.minimum.reduce(margin) >= band >= dt * model.velocity_limit_max:
             return free  # every row inactive, and no step can reach a limit
-        rate, _ = self.bound(margin, rate_limit)  # lowest rate of each margin [rad/s]
-        rate = np.minimum(
-            np.maximum(np.maximum(rate, margin * (-1.0 / dt)), -rate_limit), rate_limit
-        )
+        step = -1.0 / dt  # the rate that reaches the limit in one step, per radian of margin
+        rate = margin * step
+        np.maximum(rate, negative_limit, out=rate)
+        np.minimum(rate, limit, out=rate)  # a violated limit: back at most at full speed
+        inside = np.flatnonzero(margin < band).tolist()
+        if inside:
+            margins = margin.tolist()
+            for side in inside:
+                cap = limits[side]
+                value = max(self.scalar_bound(margins[side], cap)[0], margins[side] * step)
+                rate[side] = cap if value > cap else (-cap if value < -cap else value)
         n = model.size
         lower, upper = rate[:n], -rate[n:]
         return lower, np.maximum(upper, lower)
 
     def _sides(self, model: RobotModel) -> _Sides:
         """For ``model`` (computed once): the 2n x n map and the offset from ``q`` to the
-        margins of both sides, the velocity limit of each side, and the bounds far from
-        every limit (the velocity limits)."""
+        margins of both sides, the velocity limit of each side (as floats, negated, and as it
+        is), and the bounds far from every limit (the velocity limits)."""
         if self._model is not model:
             n = model.size
             self._model = model
+            limit = np.concatenate((model.velocity_limit, model.velocity_limit))
             self._constants = (
                 np.vstack((np.eye(n), -np.eye(n))),
                 np.concatenate((-(model.lower + self.margin), model.upper - self.margin)),
-                np.concatenate((model.velocity_limit, model.velocity_limit)),
+                limit.tolist(),
+                -limit,
+                limit,
                 (-model.velocity_limit, model.velocity_limit.copy()),
             )
         return self._constants

@@ -116,16 +116,16 @@ class RobotModel:
         return self._frame_ids[frame]
 
     def update(self, q: np.ndarray) -> None:
-        """Sets the configuration [rad] and computes placements and joint Jacobians."""
+        """Sets the configuration [rad] and computes the joint placements and Jacobians (a
+        frame's placement follows on demand, so frames nobody asks for cost nothing)."""
         q = np.array(q, dtype=float)  # a copy: the caller may change its array
-        # q @ q is finite exactly when every entry is (below 1e154 rad), and costs one call
-        if q.shape != (self.size,) or not math.isfinite(q @ q):
+        # q.q is finite exactly when every entry is (below 1e154 rad), and costs one call
+        if q.shape != (self.size,) or not math.isfinite(q.dot(q)):
             raise ModelError(f"configuration of shape {q.shape} (need {self.size} finite values)")
         self.q = q
         self._frames.clear()
         tree_q = q if self._tree_ordered else q[self._to_tree]
         pin.computeJointJacobians(self.model, self.data, tree_q)
-        pin.updateFramePlacements(self.model, self.data)
 
     def frame(self, frame: str) -> FrameKinematics:
         """Pose and world-aligned Jacobian of ``frame`` at the configuration of :meth:`update`
@@ -139,12 +139,17 @@ class RobotModel:
         )
         if not self._tree_ordered:
             jacobian = jacobian[:, self._from_tree]
-        self._frames[frame] = kinematics = FrameKinematics(self.data.oMf[frame_id], jacobian)
+        pose = pin.updateFramePlacement(self.model, self.data, frame_id)
+        self._frames[frame] = kinematics = FrameKinematics(pose, jacobian)
         return kinematics
 
     def frame_pose(self, frame: str) -> pin.SE3:
-        """Placement of ``frame`` in the world frame at the configuration of :meth:`update`."""
-        return self.data.oMf[self.frame_id(frame)]
+        """Placement of ``frame`` in the world frame at the configuration of :meth:`update`
+        (a copy: it does not follow later updates)."""
+        cached = self._frames.get(frame)
+        if cached is not None:
+            return cached.pose
+        return pin.updateFramePlacement(self.model, self.data, self.frame_id(frame))
 
     def home(self) -> np.ndarray:
         """:data:`HOME_POSTURE` for the controlled joints [rad] (0 for joints it omits)."""

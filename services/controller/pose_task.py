@@ -57,10 +57,7 @@ class PoseTask(EqualityTask):
 
     def rows(self, model: RobotModel, dt: float) -> TaskRows:
         pose, jacobian = model.frame(self.frame)
-        velocity = np.empty(6)
-        velocity[:3] = self._position - pose.translation
-        velocity[3:] = pin.log3(self._rotation @ pose.rotation.T)
-        velocity *= self.gain
+        velocity = _error(self._position, self._rotation, pose) * self.gain
         if self._capped:
             velocity = saturate(velocity, self.max_linear_speed, self.max_angular_speed)
         return TaskRows(jacobian, velocity, velocity, _ACTIVE)
@@ -69,11 +66,14 @@ class PoseTask(EqualityTask):
 def pose_error(current: pin.SE3, target: pin.SE3) -> np.ndarray:
     """(target - current position [m], rotation vector from current to target [rad]), both in
     world axes: the twist that closes the error in unit time, to first order."""
+    return _error(target.translation, target.rotation, current)
+
+
+def _error(position: np.ndarray, rotation: np.ndarray, current: pin.SE3) -> np.ndarray:
+    """:func:`pose_error` to the target ``position`` [m] and ``rotation`` (world frame);
+    ``ndarray.dot`` is the cheapest 3 x 3 product NumPy offers (``@`` dispatches more)."""
     return np.concatenate(
-        (
-            target.translation - current.translation,
-            pin.log3(target.rotation @ current.rotation.T),
-        )
+        (position - current.translation, pin.log3(rotation.dot(current.rotation.T)))
     )
 
 

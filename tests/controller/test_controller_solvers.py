@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tandem.controller import DaqpSolver, ProxqpSolver, QPProblem, QPSolverError
+from tandem.controller import (
+    DaqpSolver,
+    HierarchicalProblem,
+    ProxqpSolver,
+    QPProblem,
+    QPSolverError,
+)
 
 SOLVERS = [DaqpSolver, ProxqpSolver]
 
@@ -89,3 +95,32 @@ def test_malformed_problems_name_the_field() -> None:
         qp._replace(H=np.eye(3)).check()
     with pytest.raises(QPSolverError, match="QP field c: NaN"):
         qp._replace(c=np.full(7, np.nan)).check()
+
+
+def test_warm_started_hierarchy_matches_a_cold_solve_on_every_call() -> None:
+    """One DaqpSolver keeps a warm-started workspace per structure; over a drifting sequence
+    of hierarchies (switching between two structures) each answer is a fresh solver's."""
+    rng = np.random.default_rng(11)
+    n = 7
+    pose, posture = rng.normal(size=(6, n)), np.eye(n)
+    table = rng.normal(size=(1, n))
+    warm = DaqpSolver()
+    for k in range(60):
+        drift = 0.02 * k
+        rows, lower, upper, levels = [pose + drift, posture], [], [], [(6, 0), (n, 0)]
+        reference = np.sin(drift + np.arange(6))
+        bounds = 0.5 + 0.4 * np.cos(drift + np.arange(n))  # often active
+        lower += [-bounds, reference, np.zeros(n)]
+        upper += [bounds, reference, np.zeros(n)]
+        if k % 3 == 0:  # an active inequality level on top
+            rows.insert(0, table)
+            lower.insert(1, np.array([0.2]))
+            upper.insert(1, np.array([np.inf]))
+            levels.insert(0, (0, 1))
+        problem = HierarchicalProblem(
+            np.concatenate(rows), np.concatenate(lower), np.concatenate(upper), tuple(levels)
+        )
+        x = warm.solve_hierarchy(problem).x
+        expected = DaqpSolver().solve_hierarchy(problem).x
+        assert x is not None and expected is not None
+        np.testing.assert_allclose(x, expected, atol=1e-6)

@@ -157,3 +157,37 @@ def test_bad_parameters_and_names_are_named() -> None:
         PostureTask(MODEL, np.zeros(3))
     with pytest.raises(TaskError, match="not finite"):
         PoseTask("right_gripper").set_target(pin.SE3(np.eye(3), np.array([np.nan, 0, 0])))
+
+
+@pytest.mark.parametrize("dt", [0.002, 0.01])
+def test_joint_limit_bounds_follow_the_activation_formula_on_every_side(dt: float) -> None:
+    """The per-side evaluation equals the formula applied to the whole margin vector:
+    activation bound, no step across the limit, within the velocity limits."""
+    task = JointLimitTask(band=0.2, gain=25.0, margin=0.01)
+    rng = np.random.default_rng(3)
+    limit = MODEL.velocity_limit
+    for k in range(200):
+        # ranges slightly beyond the limits (violations), and often near them
+        q = rng.uniform(MODEL.lower - 0.05, MODEL.upper + 0.05)
+        if k % 4 == 0:
+            q = np.clip(q, MODEL.lower + 0.3, MODEL.upper - 0.3)  # every side outside the band
+        MODEL.update(q)
+        rates = []
+        for margin in (q - (MODEL.lower + 0.01), (MODEL.upper - 0.01) - q):
+            rate, _ = task.bound(margin, limit)
+            rates.append(np.clip(np.maximum(rate, -margin / dt), -limit, limit))
+        lower, upper = task.velocity_bounds(MODEL, dt)
+        np.testing.assert_allclose(lower, rates[0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(upper, np.maximum(-rates[1], rates[0]), rtol=0, atol=1e-12)
+
+
+def test_frame_pose_follows_the_configuration_and_matches_the_kinematics() -> None:
+    q = configuration(5)
+    MODEL.update(q)
+    before = MODEL.frame_pose("left_gripper")
+    assert before.isApprox(MODEL.frame("left_gripper").pose, 1e-12)
+    MODEL.update(q + 0.1)
+    after = MODEL.frame_pose("left_gripper")
+    assert not after.isApprox(before, 1e-6)  # a copy: the earlier pose did not move with it
+    MODEL.update(q)
+    assert MODEL.frame_pose("left_gripper").isApprox(before, 1e-12)
