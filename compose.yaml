@@ -29,6 +29,21 @@ services:
     depends_on:
     - router
     restart: unless-stopped
+  har:
+    image: tandem:latest
+    build:
+      context: .
+      dockerfile: Dockerfile
+    command:
+    - tandem
+    - run
+    - har
+    environment:
+      TANDEM_CONNECT: tcp/router:7447
+      TANDEM_PREFIX: tandem
+    depends_on:
+    - router
+    restart: unless-stopped
   controller:
     image: tandem:latest
     build:

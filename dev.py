@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Sets up a local environment and runs the main jobs; needs only Python 3.11+ and pip.
 
-    python3 dev.py demo    # create .venv if needed, install Tandem, run the demo
+    python3 dev.py demo    # create .venv if needed, install Tandem, run the screwing demo
     python3 dev.py test    # the same set-up, then lint and the whole test suite
 
 Both are idempotent: the environment is (re)installed only when pyproject.toml changed.
@@ -51,7 +51,7 @@ def main() -> None:
         sys.exit(__doc__)
     setup()
     if job == "demo":
-        run("tandem", "up", "--headless", "--fresh", "--duration", "10", *sys.argv[2:])
+        run("tandem", "demo", *sys.argv[2:])
     elif job == "test":
         os.environ.setdefault("MUJOCO_GL", "egl")
         run("ruff", "check", ".")

@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from tandem.config import BusConfig, ConfigError
 from tandem.services import BACKENDS, DEFAULT_TASK, LaunchOptions, find_service, service_names
@@ -40,6 +41,34 @@ def _up(arguments: argparse.Namespace) -> int:
     except LaunchError as error:
         print(f"tandem up: {error}", file=sys.stderr)
         return 1
+
+
+def _demo(arguments: argparse.Namespace) -> int:
+    from tandem.demo import DemoError, print_summary, run_demo
+
+    options = LaunchOptions(
+        task=arguments.task,
+        headless=arguments.headless,
+        fresh=True,
+        backend=arguments.backend,
+        speed=arguments.speed,
+    )
+    timeline = sys.stderr if arguments.json else sys.stdout
+    try:
+        summary = run_demo(
+            options,
+            BusConfig.from_env(),
+            arguments.human_sequence,
+            arguments.timeout,
+            Path(arguments.log),
+            timeline,
+            Path(arguments.record) if arguments.record else None,
+        )
+    except DemoError as error:
+        print(f"tandem demo: {error}", file=sys.stderr)
+        return 2
+    print_summary(summary, arguments.json, sys.stdout)
+    return 0 if summary["solved"] else 1
 
 
 def _status(arguments: argparse.Namespace) -> int:
@@ -107,6 +136,14 @@ def _bench_controller(arguments: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_har(arguments: argparse.Namespace) -> int:
+    from tandem.har.bench import format_report, run_benchmark
+
+    report = run_benchmark()
+    print(json.dumps(report, indent=2) if arguments.json else format_report(report))
+    return 0
+
+
 def _bench_sim(arguments: argparse.Namespace) -> int:
     from tandem.sim.bench import format_report, run_benchmark
 
@@ -117,6 +154,7 @@ def _bench_sim(arguments: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The parser of every ``tandem`` command."""
+    from tandem.har.cli import register as register_har
     from tandem.planner.cli import register as register_graph
     from tandem.sim.cli import register as register_sim
 
@@ -140,6 +178,21 @@ def build_parser() -> argparse.ArgumentParser:
     _add_backend_options(up)
     up.add_argument("--duration", type=float, help="stop after this many seconds")
     up.set_defaults(handler=_up)
+
+    demo = commands.add_parser("demo", help="the screwing cooperation with a simulated human")
+    demo.add_argument("--task", default=DEFAULT_TASK, help="task file for the planner")
+    demo.add_argument("--headless", action="store_true", help="no viewer windows")
+    _add_backend_options(demo)
+    demo.add_argument(
+        "--human-sequence",
+        help="human actions to perform, comma-separated; !Name acts without waiting "
+        "(default: the human's part of the optimal plan)",
+    )
+    demo.add_argument("--json", action="store_true", help="print the summary as JSON")
+    demo.add_argument("--timeout", type=float, default=600.0, help="give up after [s]")
+    demo.add_argument("--log", default="var/demo/cell.log", help="where the services log")
+    demo.add_argument("--record", help="film the run into this GIF file")
+    demo.set_defaults(handler=_demo)
 
     status = commands.add_parser("status", help="which services are alive, and their status")
     status.add_argument("--json", action="store_true")
@@ -176,6 +229,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench_controller.add_argument("--json", action="store_true")
     bench_controller.set_defaults(handler=_bench_controller)
+    bench_har = bench.add_parser("har", help="recognition accuracy and cost per sample")
+    bench_har.add_argument("--json", action="store_true")
+    bench_har.set_defaults(handler=_bench_har)
     bench_sim = bench.add_parser("sim", help="real-time factor of the MuJoCo work cell")
     bench_sim.add_argument("--json", action="store_true")
     bench_sim.set_defaults(handler=_bench_sim)
@@ -186,6 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     compose.set_defaults(handler=_compose)
 
     register_graph(commands)
+    register_har(commands)
     register_sim(commands)
     return parser
 

@@ -1,6 +1,6 @@
 """Wrist accelerometer recordings on disk.
 
-Two formats are read (see ``docs/recordings.md``):
+Two formats are read (documented in ``docs/har.md``):
 
 - WHARF text: three integer columns in 0..63 per line, sampled at 32 Hz, coded as
   ``a = -14.709 + code / 63 * 29.418`` [m/s^2] (Bruno, Mastrogiovanni, Sgorbissa, RO-MAN 2014).

@@ -77,6 +77,12 @@ SERVICES: tuple[ServiceSpec, ...] = (
         _sim_arguments,
     ),
     ServiceSpec(
+        "har",
+        "gesture recognition from wrist accelerometers (GMM/GMR)",
+        "tandem.har.service:HarService",
+        lambda options: (),
+    ),
+    ServiceSpec(
         "controller",
         "task-priority controller of Baxter's two arms",
         "tandem.controller.service:ControllerService",
@@ -93,21 +99,28 @@ SERVICES: tuple[ServiceSpec, ...] = (
 
 HUMAN = ServiceSpec(
     "human",
-    "simulated human wearing the wrist IMU (started by `tandem demo`, not by `tandem up`)",
+    "simulated human wearing the wrist IMU (started by `tandem demo`)",
     "tandem.human:HumanService",
     lambda options: ("--task", options.task),
 )
-"""Runs with ``tandem run``, but is no part of the cell: a stand-in for a person."""
+RECORDER = ServiceSpec(
+    "recorder",
+    "films a run from the bus into a GIF (started by `tandem demo --record`)",
+    "tandem.sim.recorder:RecorderService",
+    lambda options: (),
+)
+HELPERS = (HUMAN, RECORDER)
+"""Run with ``tandem run`` too, but no part of the cell: ``tandem up`` does not start them."""
 
 
 def service_names() -> tuple[str, ...]:
-    """Names of everything ``tandem run`` can start: the cell's services, then the human."""
-    return (*(spec.name for spec in SERVICES), HUMAN.name)
+    """Names of everything ``tandem run`` can start: the cell's services, then the helpers."""
+    return tuple(spec.name for spec in (*SERVICES, *HELPERS))
 
 
 def find_service(name: str) -> ServiceSpec:
     """The spec of service ``name``; raises KeyError naming the known ones."""
-    for spec in (*SERVICES, HUMAN):
+    for spec in (*SERVICES, *HELPERS):
         if spec.name == name:
             return spec
     raise KeyError(f"unknown service {name!r}; known: {', '.join(service_names())}")

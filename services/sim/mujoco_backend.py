@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 
 from tandem.baxter import ARMS, FINGER_JOINTS, GRIPPERS
+from tandem.messages import JointState, WorldObjects
 
 from .backend import Backend
 from .cache import load_workcell_model
@@ -126,6 +127,27 @@ class MujocoBackend(Backend):
 
     def _body_pose(self, body: int) -> Transform:
         return Transform(self.data.xpos[body].copy(), self.data.xmat[body].reshape(3, 3).copy())
+
+    def show(self, state: JointState, objects: WorldObjects) -> None:
+        """Poses the model as reported on the bus, without physics (to render another
+        process's run): arm joints by name, fingers from their closure, object poses."""
+        qpos = self.data.qpos
+        address = dict(zip(ARM_JOINT_NAMES, self._qpos, strict=True))
+        for name, position in zip(state.names, state.positions, strict=True):
+            if name in address:
+                qpos[address[name]] = position
+        for gripper, closure in state.grippers.items():
+            if gripper in self._fingers:
+                _, left, right = self._fingers[gripper]
+                opening = (1.0 - closure) * FINGER_OPEN_M
+                qpos[left], qpos[right] = opening, -opening
+        for item in objects.objects:
+            body = self._bodies.get(item.name)
+            if body is not None:
+                start = self.model.jnt_qposadr[self.model.body_jntadr[body]]
+                qpos[start : start + 3] = item.position
+                qpos[start + 3 : start + 7] = item.orientation
+        mujoco.mj_kinematics(self.model, self.data)
 
     def _hold(self) -> None:
         self.data.act[self._servo_acts] = self.data.qpos[self._qpos]

@@ -1,0 +1,94 @@
+"""Wearable gesture recognition (Bruno et al., ICRA 2013; CASE 2012): per gesture, GMMs over
+(t, gravity) and (t, body acceleration) trained offline, GMR expected curves, and an online
+recogniser that slides a window per model over the stream. A library; the Zenoh service is
+built on it."""
+
+from .bank import WindowBank
+from .dataset import Example, load_dataset, wearer_of
+from .defaults import DEFAULT_MODELS, train_assembly_models
+from .errors import DatasetError, HarError, ModelFileError, StreamError, TrainingError
+from .evaluation import (
+    UNKNOWN,
+    EvaluationReport,
+    FilePrediction,
+    evaluate,
+    leave_one_wearer_out,
+    score,
+    stream_recording,
+)
+from .gmr import ExpectedCurve, Mixture, fit_mixture, regress
+from .model import GestureModel, ModelSet
+from .modelfile import load_models, save_models
+from .preprocess import FEATURES, FilterSpec, GravitySplitter
+from .recogniser import Detection, Recogniser, Step
+from .resample import StreamResampler, resample
+from .synthetic import (
+    ASSEMBLY_GESTURES,
+    Idle,
+    Keyframe,
+    Motion,
+    Person,
+    PickUp,
+    PutDown,
+    Screwing,
+    Span,
+    generate,
+    generate_idle,
+    generate_stream,
+    motion,
+)
+from .training import TrainingConfig, features_of, train, train_gesture
+
+__all__ = [
+    "ASSEMBLY_GESTURES",
+    "DEFAULT_MODELS",
+    "FEATURES",
+    "UNKNOWN",
+    "DatasetError",
+    "Detection",
+    "EvaluationReport",
+    "Example",
+    "ExpectedCurve",
+    "FilePrediction",
+    "FilterSpec",
+    "GestureModel",
+    "GravitySplitter",
+    "HarError",
+    "Idle",
+    "Keyframe",
+    "Mixture",
+    "ModelFileError",
+    "ModelSet",
+    "Motion",
+    "Person",
+    "PickUp",
+    "PutDown",
+    "Recogniser",
+    "Screwing",
+    "Span",
+    "Step",
+    "StreamError",
+    "StreamResampler",
+    "TrainingConfig",
+    "TrainingError",
+    "WindowBank",
+    "evaluate",
+    "features_of",
+    "fit_mixture",
+    "generate",
+    "generate_idle",
+    "generate_stream",
+    "leave_one_wearer_out",
+    "load_dataset",
+    "load_models",
+    "motion",
+    "regress",
+    "resample",
+    "save_models",
+    "score",
+    "stream_recording",
+    "train",
+    "train_assembly_models",
+    "train_gesture",
+    "wearer_of",
+]

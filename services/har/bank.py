@@ -1,0 +1,74 @@
+"""Every (model, time scale) window of a set of models, compared with a stream at once."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ["WindowBank"]
+
+
+class WindowBank:
+    """The windows of several models at several scales, as one batch of array operations.
+
+    Window p covers the last ``lengths[p]`` rows of the history; it is resampled to the
+    model's steps by linear interpolation and compared with the expected curve. Models with
+    fewer steps or scales are padded (zero whitening, repeated scales), so the result has a
+    fixed shape (ends, models, scales).
+
+    Args:
+        models: :class:`~tandem.har.model.GestureModel` instances.
+        rate_hz: Rate of the history rows [Hz].
+    """
+
+    def __init__(self, models: Sequence, rate_hz: float) -> None:
+        steps = max(model.length for model in models)
+        scales = max(len(model.scales) for model in models)
+        pairs = [
+            (model, lengths[min(index, len(lengths) - 1)])
+            for model in models
+            for lengths in [model.window_lengths(rate_hz)]
+            for index in range(scales)
+        ]
+        count = len(pairs)
+        self.shape = (len(models), scales)
+        self.lengths = np.array([length for _, length in pairs])
+        self._offsets = np.zeros((count, steps), dtype=int)
+        self._weights = np.zeros((count, steps, 1))
+        self._mean = np.zeros((count, steps, 6))
+        self._whitening = np.zeros((count, steps, 6, 6))
+        self._steps = np.empty(count)
+        self._log_det = np.empty(count)
+        for pair, (model, length) in enumerate(pairs):
+            position = np.linspace(0.0, length - 1.0, model.length)
+            lower = np.minimum(np.floor(position).astype(int), length - 2)
+            self._offsets[pair, : model.length] = lower - (length - 1)
+            self._weights[pair, : model.length, 0] = position - lower
+            self._mean[pair, : model.length] = model.mean
+            self._whitening[pair, : model.length] = model.whitening
+            self._steps[pair] = model.length
+            self._log_det[pair] = model.log_det
+            self._offsets[pair, model.length :] = -1  # padding: any valid row, weight 0
+
+    def distances(self, history: np.ndarray, ends: int) -> np.ndarray:
+        """Distances of the windows ending at each of the last ``ends`` rows of ``history``
+        (N, 6), shape (ends, models, scales); a window reaching before the first row is at
+        infinite distance."""
+        end_rows = len(history) - ends + np.arange(ends)
+        rows = end_rows[:, None, None] + self._offsets[None]
+        valid = end_rows[:, None] - (self.lengths[None] - 1) >= 0
+        rows = np.clip(rows, 0, len(history) - 1)  # invalid windows read any row
+        after = np.minimum(rows + 1, len(history) - 1)
+        windows = history[rows] * (1.0 - self._weights) + history[after] * self._weights
+        whitened = np.einsum("ptij,eptj->epti", self._whitening, windows - self._mean)
+        result = np.einsum("epti,epti->ep", whitened, whitened) / self._steps + self._log_det
+        result[~valid] = np.inf
+        return result.reshape(ends, *self.shape)
+
+    def window(self, history: np.ndarray, pair: int) -> np.ndarray:
+        """Window ``pair`` (model * scales + scale) ending at the last row, resampled to its
+        model's steps (padding included), shape (steps, 6)."""
+        rows = len(history) - 1 + self._offsets[pair]
+        weight = self._weights[pair]
+        return history[rows] * (1.0 - weight) + history[rows + 1] * weight

@@ -1,0 +1,95 @@
+"""Labelled recordings on disk: one folder per gesture, one recording per file."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NamedTuple
+
+from tandem.recordings import Recording, RecordingError, read_recording
+
+from .errors import DatasetError
+
+__all__ = ["Example", "load_dataset", "wearer_of"]
+
+RECORDING_SUFFIXES = (".txt", ".csv")
+_WHARF_VOLUNTEER = re.compile(r"-([mf]\d+)(?:_\d+)?$")
+
+
+class Example(NamedTuple):
+    """One labelled recording.
+
+    Attributes:
+        label: Gesture (the folder's name).
+        wearer: Who performed it (native ``wearer`` metadata, or the WHARF volunteer code
+            of the file name, or ``unknown``).
+        path: The file.
+        recording: Its samples.
+    """
+
+    label: str
+    wearer: str
+    path: Path
+    recording: Recording
+
+
+def wearer_of(path: Path, recording: Recording) -> str:
+    """The wearer of a recording: its ``wearer`` metadata, else the WHARF volunteer code at
+    the end of the file name (``...-f1.txt``), else ``unknown``."""
+    if recording.metadata.get("wearer"):
+        return recording.metadata["wearer"]
+    match = _WHARF_VOLUNTEER.search(path.stem)
+    return match.group(1) if match else "unknown"
+
+
+def load_dataset(
+    root: str | Path,
+    classes: Sequence[str] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[Example]:
+    """Reads every recording (``*.txt``, ``*.csv``) of the class folders of ``root``.
+
+    Args:
+        root: Folder with one sub-folder per gesture; sub-folders without recordings are
+            skipped (unless named in ``classes``).
+        classes: The gestures to read (default: every folder holding recordings).
+        progress: Called with (files read, files in all) after each file.
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise DatasetError(f"{root}: not a folder")
+    folders = {
+        folder.name: files
+        for folder in sorted(root.iterdir())
+        if folder.is_dir() and (files := _recordings(folder))
+    }
+    if classes is None:
+        chosen = sorted(folders)
+    else:
+        chosen = list(classes)
+        missing = [name for name in chosen if name not in folders]
+        if missing:
+            raise DatasetError(
+                f"{root}: no recordings for {', '.join(missing)}; "
+                f"classes there: {', '.join(sorted(folders)) or 'none'}"
+            )
+    if not chosen:
+        raise DatasetError(f"{root}: no class folder holds recordings")
+    files = [(label, path) for label in chosen for path in folders[label]]
+    examples = []
+    for count, (label, path) in enumerate(files, start=1):
+        try:
+            recording = read_recording(path)
+        except RecordingError as error:
+            raise DatasetError(str(error)) from error
+        examples.append(Example(label, wearer_of(path, recording), path, recording))
+        if progress is not None:
+            progress(count, len(files))
+    return examples
+
+
+def _recordings(folder: Path) -> list[Path]:
+    return sorted(
+        path for path in folder.iterdir() if path.is_file() and path.suffix in RECORDING_SUFFIXES
+    )

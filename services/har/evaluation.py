@@ -1,0 +1,220 @@
+"""Evaluation: recordings streamed through the online recogniser, scored per file."""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from tandem.recordings import Recording
+
+from .dataset import Example
+from .model import ModelSet
+from .recogniser import Detection, Recogniser
+from .training import TrainingConfig, train
+
+__all__ = [
+    "UNKNOWN",
+    "EvaluationReport",
+    "FilePrediction",
+    "evaluate",
+    "leave_one_wearer_out",
+    "score",
+    "stream_recording",
+]
+
+UNKNOWN = "unknown"
+"""The prediction for a file in which no gesture was recognised."""
+
+BATCH_SAMPLES = 8
+"""Samples per pushed batch (a 32 Hz wearable publishing 4 batches a second)."""
+
+
+class FilePrediction(NamedTuple):
+    """What the recogniser made of one recording.
+
+    Attributes:
+        path: The recording.
+        wearer: Who performed it.
+        label: The true gesture.
+        predicted: The label of the best event (lowest distance over threshold), or
+            :data:`UNKNOWN` when there was none.
+        confidence: That event's confidence (0 for unknown).
+        events: Every event's label, in order.
+    """
+
+    path: str
+    wearer: str
+    label: str
+    predicted: str
+    confidence: float
+    events: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class EvaluationReport:
+    """Per-file predictions and the scores they make.
+
+    Attributes:
+        predictions: One per recording.
+        labels: The true labels, in order; the confusion matrix has one more column,
+            :data:`UNKNOWN`.
+        confusion: confusion[i][j]: files of label i predicted as column j.
+        precision: Per predicted label (no prediction of it: 0).
+        recall: Per true label.
+        accuracy: Files predicted right over all files.
+        balanced_accuracy: Mean recall over the true labels.
+        step_ms_median: Median recogniser cost per incoming sample [ms].
+    """
+
+    predictions: tuple[FilePrediction, ...]
+    labels: tuple[str, ...]
+    confusion: tuple[tuple[int, ...], ...]
+    precision: dict[str, float]
+    recall: dict[str, float]
+    accuracy: float
+    balanced_accuracy: float
+    step_ms_median: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The report as plain JSON-ready data."""
+        return {
+            "files": [prediction._asdict() for prediction in self.predictions],
+            "labels": list(self.labels),
+            "columns": [*self.labels, UNKNOWN],
+            "confusion": [list(row) for row in self.confusion],
+            "precision": self.precision,
+            "recall": self.recall,
+            "accuracy": self.accuracy,
+            "balanced_accuracy": self.balanced_accuracy,
+            "step_ms_median": self.step_ms_median,
+        }
+
+
+def stream_recording(
+    recogniser: Recogniser, recording: Recording, lead_s: float = 0.0
+) -> tuple[list[Detection], list[float]]:
+    """Streams a recording in batches of :data:`BATCH_SAMPLES`, with its first and last
+    sample held still for ``lead_s`` [s] before and after (so that a gesture at the very edge
+    has a full window). Returns the detections and the cost of each batch per sample [ms]."""
+    stamps, acceleration = recording.stamps, recording.acceleration
+    if lead_s > 0.0:
+        period = 1.0 / recording.rate_hz
+        lead = np.arange(1, round(lead_s / period) + 1) * period
+        stamps = np.concatenate((stamps[0] - lead[::-1], stamps, stamps[-1] + lead))
+        acceleration = np.concatenate(
+            (
+                np.repeat(acceleration[:1], len(lead), axis=0),
+                acceleration,
+                np.repeat(acceleration[-1:], len(lead), axis=0),
+            )
+        )
+    recogniser.reset()
+    detections: list[Detection] = []
+    costs = []
+    for first in range(0, len(stamps), BATCH_SAMPLES):
+        last = min(first + BATCH_SAMPLES, len(stamps))
+        start = time.perf_counter()
+        step = recogniser.push(stamps[first:last], acceleration[first:last])
+        costs.append((time.perf_counter() - start) * 1e3 / (last - first))
+        detections.extend(step.detections)
+    detections.extend(recogniser.finish())
+    return detections, costs
+
+
+def evaluate(
+    models: ModelSet,
+    examples: Sequence[Example],
+    progress: Callable[[int, int], None] | None = None,
+) -> EvaluationReport:
+    """Streams every example through a :class:`Recogniser` of ``models`` and scores it."""
+    recogniser = Recogniser(models)
+    lead_s = models.history_length / models.rate_hz
+    predictions = []
+    costs: list[float] = []
+    for count, example in enumerate(examples, start=1):
+        detections, batch_costs = stream_recording(recogniser, example.recording, lead_s)
+        costs.extend(batch_costs)
+        predictions.append(_prediction(example, detections))
+        if progress is not None:
+            progress(count, len(examples))
+    labels = tuple(dict.fromkeys([*models.labels, *(e.label for e in examples)]))
+    return score(predictions, labels, float(np.median(costs)) if costs else 0.0)
+
+
+def leave_one_wearer_out(
+    examples: Sequence[Example],
+    config: TrainingConfig | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> EvaluationReport:
+    """Trains without each wearer in turn and evaluates on that wearer's recordings only; the
+    report pools every fold. A wearer whose removal leaves a gesture without two training
+    recordings keeps that gesture's recordings in training only for the other folds; such a
+    fold is skipped."""
+    config = config or TrainingConfig()
+    wearers = sorted({example.wearer for example in examples})
+    labels = tuple(dict.fromkeys(example.label for example in examples))
+    predictions: list[FilePrediction] = []
+    costs = []
+    for fold, wearer in enumerate(wearers, start=1):
+        training: dict[str, list[Recording]] = defaultdict(list)
+        for example in examples:
+            if example.wearer != wearer:
+                training[example.label].append(example.recording)
+        if all(len(training[label]) >= 2 for label in labels):
+            models = train({label: training[label] for label in labels}, config)
+            report = evaluate(models, [e for e in examples if e.wearer == wearer])
+            predictions.extend(report.predictions)
+            costs.append(report.step_ms_median)
+        if progress is not None:
+            progress(fold, len(wearers), wearer)
+    return score(predictions, labels, float(np.median(costs)) if costs else 0.0)
+
+
+def score(
+    predictions: Sequence[FilePrediction], labels: Sequence[str], step_ms_median: float
+) -> EvaluationReport:
+    """Confusion matrix, precision, recall and accuracies of per-file predictions."""
+    labels = tuple(labels)
+    columns = (*labels, UNKNOWN)
+    confusion = np.zeros((len(labels), len(columns)), dtype=int)
+    for prediction in predictions:
+        row = labels.index(prediction.label)
+        column = columns.index(prediction.predicted) if prediction.predicted in columns else -1
+        confusion[row, column] += 1
+    support = confusion.sum(axis=1)
+    predicted = confusion.sum(axis=0)
+    right = np.diag(confusion[:, : len(labels)])
+    recall = {label: float(right[i] / support[i]) for i, label in enumerate(labels) if support[i]}
+    precision = {
+        label: float(right[i] / predicted[i]) if predicted[i] else 0.0
+        for i, label in enumerate(labels)
+    }
+    total = int(support.sum())
+    return EvaluationReport(
+        predictions=tuple(predictions),
+        labels=labels,
+        confusion=tuple(tuple(int(v) for v in row) for row in confusion),
+        precision=precision,
+        recall=recall,
+        accuracy=float(right.sum() / total) if total else 0.0,
+        balanced_accuracy=float(np.mean(list(recall.values()))) if recall else 0.0,
+        step_ms_median=step_ms_median,
+    )
+
+
+def _prediction(example: Example, detections: Sequence[Detection]) -> FilePrediction:
+    best = min(detections, key=lambda detection: detection.score, default=None)
+    return FilePrediction(
+        path=str(Path(example.path)),
+        wearer=example.wearer,
+        label=example.label,
+        predicted=UNKNOWN if best is None else best.label,
+        confidence=0.0 if best is None else best.confidence,
+        events=tuple(detection.label for detection in detections),
+    )

@@ -1,0 +1,136 @@
+"""The model file: one ``.npz`` archive, no pickle, validated on load.
+
+It holds ``header``, a JSON document (UTF-8 bytes)::
+
+    {"format": "tandem-har-models", "version": 1, "rate_hz": 32.0,
+     "filter": {"pass_hz": ..., "stop_hz": ..., "ripple_db": ..., "attenuation_db": ...},
+     "models": [{"label": ..., "duration_s": ..., "threshold": ..., "scales": [...],
+                 "components": [gravity, body]}, ...],
+     "metadata": {...}}
+
+and, for the i-th model, ``mean_i`` (T, 6) and ``covariance_i`` (T, 6, 6), float64.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import HarError, ModelFileError
+from .model import GestureModel, ModelSet
+from .preprocess import FilterSpec
+
+__all__ = ["FORMAT", "VERSION", "load_models", "save_models"]
+
+FORMAT = "tandem-har-models"
+VERSION = 1
+
+
+def save_models(path: str | Path, models: ModelSet) -> None:
+    """Writes ``models`` to ``path`` (an ``.npz`` file)."""
+    header = {
+        "format": FORMAT,
+        "version": VERSION,
+        "rate_hz": models.rate_hz,
+        "filter": models.filter._asdict(),
+        "models": [
+            {
+                "label": model.label,
+                "duration_s": model.duration_s,
+                "threshold": model.threshold,
+                "scales": list(model.scales),
+                "components": list(model.components),
+            }
+            for model in models.models
+        ],
+        "metadata": dict(models.metadata),
+    }
+    arrays = {"header": np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)}
+    for index, model in enumerate(models.models):
+        arrays[f"mean_{index}"] = model.mean
+        arrays[f"covariance_{index}"] = model.covariance
+    with open(path, "wb") as file:
+        np.savez_compressed(file, **arrays)
+
+
+def load_models(path: str | Path) -> ModelSet:
+    """Reads a model file; raises :class:`ModelFileError` naming the file and what is wrong."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            arrays = {name: archive[name] for name in archive.files}
+    except FileNotFoundError:
+        raise ModelFileError(f"{path}: no such file") from None
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
+        raise ModelFileError(f"{path}: not a model file ({error})") from None
+    if "header" not in arrays:
+        raise ModelFileError(f"{path}: not a model file (no header)")
+    try:
+        header = json.loads(arrays["header"].tobytes().decode())
+    except (UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ModelFileError(f"{path}: header: not JSON ({error})") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        raise ModelFileError(f"{path}: not a Tandem HAR model file")
+    if header.get("version") != VERSION:
+        raise ModelFileError(
+            f"{path}: version {header.get('version')!r}; this Tandem reads version {VERSION}"
+        )
+    try:
+        return _model_set(header, arrays)
+    except (HarError, KeyError, TypeError, ValueError) as error:
+        raise ModelFileError(f"{path}: {_describe(error)}") from None
+
+
+def _model_set(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> ModelSet:
+    entries = header["models"]
+    if not isinstance(entries, list):
+        raise ValueError("models: must be a list")
+    models = []
+    for index, entry in enumerate(entries):
+        for name in (f"mean_{index}", f"covariance_{index}"):
+            if name not in arrays:
+                raise ValueError(f"models[{index}]: array {name} is missing")
+            if arrays[name].dtype != np.float64:
+                raise ValueError(f"{name}: expected float64, got {arrays[name].dtype}")
+        models.append(
+            GestureModel(
+                label=_typed(entry, "label", str, index),
+                duration_s=float(_typed(entry, "duration_s", (int, float), index)),
+                mean=arrays[f"mean_{index}"],
+                covariance=arrays[f"covariance_{index}"],
+                threshold=float(_typed(entry, "threshold", (int, float), index)),
+                scales=tuple(float(s) for s in _typed(entry, "scales", list, index)),
+                components=tuple(int(c) for c in _typed(entry, "components", list, index)),
+            )
+        )
+    spec = header["filter"]
+    if not isinstance(spec, dict) or set(spec) != set(FilterSpec._fields):
+        raise ValueError(f"filter: expected the keys {', '.join(FilterSpec._fields)}")
+    metadata = header.get("metadata", {})
+    if not isinstance(metadata, dict):
+        raise ValueError("metadata: must be a mapping")
+    return ModelSet(
+        tuple(models),
+        float(header["rate_hz"]),
+        FilterSpec(**{name: float(value) for name, value in spec.items()}),
+        {str(key): str(value) for key, value in metadata.items()},
+    )
+
+
+def _typed(entry: Any, key: str, kind: type | tuple[type, ...], index: int) -> Any:
+    if not isinstance(entry, dict) or key not in entry:
+        raise ValueError(f"models[{index}]: {key} is missing")
+    value = entry[key]
+    if not isinstance(value, kind) or isinstance(value, bool):
+        raise ValueError(f"models[{index}].{key}: wrong type {type(value).__name__}")
+    return value
+
+
+def _describe(error: Exception) -> str:
+    if isinstance(error, KeyError):
+        return f"header: {error.args[0]} is missing"
+    return str(error)

@@ -1,0 +1,93 @@
+"""Preprocessing: median filter, then gravity and body acceleration split by a low-pass filter.
+
+The reference implementation filters whole recordings offline and compensates the filter's
+group delay. Here the filter is causal and carries its state across batches, and the very same
+filter runs in training and in recognition: a window seen online has exactly the features the
+model was trained on, and no latency is added to wait for future samples.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from scipy import signal
+
+__all__ = ["FEATURES", "FilterSpec", "GravitySplitter"]
+
+FEATURES = ("gx", "gy", "gz", "bx", "by", "bz")
+"""Feature columns: gravity (low-pass) and body (the rest) acceleration [m/s^2]."""
+
+
+class FilterSpec(NamedTuple):
+    """The gravity low-pass filter, a Chebyshev type I design.
+
+    Attributes:
+        pass_hz: Passband edge [Hz].
+        stop_hz: Stopband edge [Hz].
+        ripple_db: Largest passband ripple [dB].
+        attenuation_db: Smallest stopband attenuation [dB].
+    """
+
+    pass_hz: float = 0.25
+    stop_hz: float = 2.0
+    ripple_db: float = 0.5
+    attenuation_db: float = 40.0
+
+
+class GravitySplitter:
+    """Turns acceleration (N, 3) [m/s^2] into features (N, 6): gravity then body acceleration.
+
+    An order-3 median filter (over the current and two previous samples) removes spikes; a
+    Chebyshev-I low-pass gives gravity, and body acceleration is the median-filtered signal less
+    gravity. The first sample sets the filter at rest at its value, so a stream starts without a
+    transient.
+
+    Args:
+        rate_hz: Sample rate [Hz]; the stopband edge must be below Nyquist.
+        spec: Filter design (default: :class:`FilterSpec` defaults).
+    """
+
+    def __init__(self, rate_hz: float, spec: FilterSpec | None = None) -> None:
+        spec = spec or FilterSpec()
+        if not 0.0 < spec.pass_hz < spec.stop_hz < rate_hz / 2.0:
+            raise ValueError(
+                f"filter: need 0 < pass_hz ({spec.pass_hz}) < stop_hz ({spec.stop_hz}) "
+                f"< rate_hz / 2 ({rate_hz / 2.0})"
+            )
+        order, edge = signal.cheb1ord(
+            spec.pass_hz, spec.stop_hz, spec.ripple_db, spec.attenuation_db, fs=rate_hz
+        )
+        self.rate_hz = float(rate_hz)
+        self.spec = spec
+        # state space x' = A x + B u, y = C x + D u: cheap per sample, exact at rest
+        numerator, denominator = signal.cheby1(order, spec.ripple_db, edge, fs=rate_hz)
+        a, b, c, d = signal.tf2ss(numerator, denominator)
+        self._a, self._b, self._c, self._d = a.T, b[:, 0], c[0], float(d[0, 0])
+        self._rest = np.linalg.solve(np.eye(len(a)) - a, b[:, 0])  # state at rest, unit input
+        self.reset()
+
+    def reset(self) -> None:
+        """Forgets the stream; the next sample starts it anew."""
+        self._history: np.ndarray | None = None  # the last two samples, for the median
+        self._state: np.ndarray | None = None  # (3 axes, order)
+
+    def push(self, acceleration: np.ndarray) -> np.ndarray:
+        """Features (N, 6) [m/s^2] of the next N samples (N, 3) [m/s^2] of the stream."""
+        if self._history is None or self._state is None:
+            first = acceleration[0]
+            self._history = np.repeat(first[None], 2, axis=0)
+            self._state = first[:, None] * self._rest[None, :]
+        padded = np.concatenate((self._history, acceleration))
+        earlier, previous, current = padded[:-2], padded[1:-1], padded[2:]
+        smooth = np.maximum(
+            np.minimum(earlier, previous), np.minimum(np.maximum(earlier, previous), current)
+        )
+        gravity = np.empty_like(smooth)
+        state = self._state
+        for row, sample in enumerate(smooth):
+            gravity[row] = state @ self._c + self._d * sample
+            state = state @ self._a + sample[:, None] * self._b
+        self._state = state
+        self._history = padded[-2:].copy()
+        return np.hstack((gravity, smooth - gravity))

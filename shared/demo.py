@@ -1,0 +1,321 @@
+"""``tandem demo``: the screwing cooperation end to end, with a simulated human.
+
+Starts the router and every service (or joins a running ``tandem up``), starts the simulated
+human (:mod:`tandem.human`) with the sequence of actions to perform, and watches the bus
+until the task's root is solved: every gesture, planner state and robot command goes into a
+timeline, printed as it happens and summarised at the end.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import statistics
+import subprocess
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+from tandem.bus import Bus, BusError
+from tandem.config import BusConfig
+from tandem.human import SequenceError, parse_sequence
+from tandem.launcher import Supervisor, tandem_command
+from tandem.messages import (
+    TOPICS,
+    Gesture,
+    PlannerState,
+    RobotCommand,
+    RobotFeedback,
+    ServiceStatus,
+    WorldObjects,
+)
+from tandem.services import HUMAN, RECORDER, SERVICES, LaunchOptions
+
+READY_S = 60.0
+STALL_S = 30.0
+CAUSED_WITHIN_S = 0.5
+
+
+class DemoError(RuntimeError):
+    """The demo cannot run as asked."""
+
+
+@dataclass
+class Timeline:
+    """What the demo saw, in order, with the time since it started [s]."""
+
+    started: float = field(default_factory=time.monotonic)
+    lines: list[str] = field(default_factory=list)
+    modes: list[str] = field(default_factory=list)
+    plan_executed: list[str] = field(default_factory=list)
+    commands: dict[str, dict[str, str]] = field(default_factory=dict)
+    human_actions: list[str] = field(default_factory=list)
+    gesture_to_command_ms: list[float] = field(default_factory=list)
+    last_state: PlannerState | None = None
+    objects: dict[str, list[float]] = field(default_factory=dict)
+    last_progress: float = field(default_factory=time.monotonic)
+    _last_gesture_at: float | None = None
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+    output: TextIO | None = None
+
+    def note(self, who: str, what: str) -> None:
+        state = self.last_state
+        mode = state.mode if state else "-"
+        cost = f"{state.remaining_cost:g}" if state else "-"
+        line = f"{time.monotonic() - self.started:7.2f} s  {who:<10} {what:<44} {mode:<9} {cost}"
+        with self._lock:
+            self.lines.append(line)
+            self.last_progress = time.monotonic()
+        if self.output is not None:
+            print(line, file=self.output, flush=True)
+
+    def on_gesture(self, gesture: Gesture, key: str) -> None:
+        self._last_gesture_at = time.monotonic()
+        self.human_actions.append(gesture.label)
+        self.note("human", f"gesture {gesture.label} ({gesture.confidence:.2f})")
+
+    def on_state(self, state: PlannerState, key: str) -> None:
+        previous = self.last_state
+        if previous is not None and state.seq <= previous.seq:
+            return
+        self.last_state = state
+        if not self.modes or self.modes[-1] != state.mode:
+            self.modes.append(state.mode)
+            if len(self.modes) > 1:
+                self.note("planner", f"mode {state.mode}: {state.reason}".rstrip(": "))
+        for name, label in state.hyperarcs.items():
+            if label == "done" and name not in self.plan_executed:
+                self.plan_executed.append(name)
+                self.note("planner", f"{name} done")
+        if state.solved and (previous is None or not previous.solved):
+            self.note("planner", "task solved")
+
+    def on_objects(self, objects: WorldObjects, key: str) -> None:
+        self.objects = {item.name: list(item.position) for item in objects.objects}
+
+    def on_command(self, command: RobotCommand, key: str) -> None:
+        now = time.monotonic()
+        if self._last_gesture_at is not None and now - self._last_gesture_at < CAUSED_WITHIN_S:
+            self.gesture_to_command_ms.append((now - self._last_gesture_at) * 1000.0)
+            self._last_gesture_at = None
+        self.commands.setdefault(command.id, {"command": command.command, "status": "sent"})
+        target = command.pose or command.object or ""
+        self.note("robot", f"{command.command} {command.arm} {target}".rstrip())
+
+    def on_feedback(self, feedback: RobotFeedback, key: str) -> None:
+        entry = self.commands.get(feedback.id)
+        if entry is None:
+            return
+        entry["status"] = feedback.status
+        if feedback.reason:
+            entry["reason"] = feedback.reason
+        if feedback.status in ("succeeded", "failed", "cancelled"):
+            reason = f": {feedback.reason}" if feedback.reason else ""
+            self.note("robot", f"{entry['command']} {feedback.status}{reason}")
+
+    def summary(self, solved: bool, wall_s: float) -> dict[str, Any]:
+        latencies = self.gesture_to_command_ms
+        return {
+            "solved": solved,
+            "plan_executed": list(self.plan_executed),
+            "modes": list(self.modes),
+            "robot_commands": [dict(entry) for entry in self.commands.values()],
+            "human_actions": list(self.human_actions),
+            "wall_s": wall_s,
+            "gesture_to_command_ms_median": statistics.median(latencies) if latencies else None,
+            "object_positions": dict(self.objects),
+        }
+
+
+def default_sequence(task_path: Path) -> str:
+    """The human's part of the optimal plan, found by running the plan offline."""
+    from tandem.planner import Event, Planner, load_task
+
+    task = load_task(task_path)
+    planner = Planner(task)
+    humans: list[str] = []
+    for _ in range(10 * len(task.hyperarcs) + 10):
+        state = planner.state()
+        if state.solved or not state.next:
+            break
+        action = state.next[0]
+        if task.kind(action.agent) == "human":
+            humans.append(action.action)
+        else:
+            planner.start(action)
+        planner.apply(Event(action.agent, action.action, action.hyperarc))
+    return ",".join(humans)
+
+
+def run_demo(
+    options: LaunchOptions,
+    config: BusConfig,
+    sequence: str | None,
+    timeout_s: float,
+    log_path: Path,
+    output: TextIO,
+    record: Path | None = None,
+) -> dict[str, Any]:
+    """Runs the demo; returns the summary (``solved`` false with ``error`` on failure)."""
+    from tandem.planner import load_task
+
+    task_path = Path(options.task)
+    task = load_task(task_path)
+    gestures = {n: m.gesture for n, m in task.actions.items() if m.gesture is not None}
+    sequence = sequence if sequence is not None else default_sequence(task_path)
+    try:
+        parse_sequence(sequence, gestures)
+    except SequenceError as error:
+        raise DemoError(str(error)) from None
+    timeline = Timeline(output=output)
+    started = time.monotonic()
+    human: subprocess.Popen[str] | None = None
+    recorder: subprocess.Popen[str] | None = None
+    error = ""
+    with _cell(options, config, log_path, output), Bus("demo", config) as bus:
+        try:
+            _await_services(bus)
+            bus.subscribe(TOPICS.gesture, timeline.on_gesture)
+            bus.subscribe(TOPICS.planner_state, timeline.on_state)
+            bus.subscribe(TOPICS.robot_command, timeline.on_command)
+            bus.subscribe(TOPICS.robot_feedback, timeline.on_feedback)
+            bus.subscribe(TOPICS.world_objects, timeline.on_objects)
+            replies = bus.query(TOPICS.planner_state_query, 2.0)
+            if replies and isinstance(replies[0][1], PlannerState):
+                timeline.on_state(replies[0][1], "")
+            if record is not None:
+                recorder = subprocess.Popen(
+                    [*tandem_command(*RECORDER.command(options)), "--out", str(record)],
+                    stdin=subprocess.DEVNULL,
+                )
+            print(f"human sequence: {sequence or '(none)'}", file=output, flush=True)
+            print(f"{'time':>9}  {'who':<10} {'what':<44} {'mode':<9} remaining cost", file=output)
+            human = subprocess.Popen(
+                [*tandem_command(*HUMAN.command(options)), "--sequence", sequence],
+                env=dict(os.environ, TANDEM_LOG=os.environ.get("TANDEM_LOG", "WARNING")),
+                stdin=subprocess.DEVNULL,
+            )
+            error = _watch(timeline, bus, human, timeout_s)
+        finally:
+            for process in (human, recorder):
+                if process is not None and process.poll() is None:
+                    process.send_signal(signal.SIGTERM)
+                    process.wait(timeout=60)
+    state = timeline.last_state
+    summary = timeline.summary(bool(state and state.solved), time.monotonic() - started)
+    if error:
+        summary["error"] = error
+    return summary
+
+
+def _watch(timeline: Timeline, bus: Bus, human: subprocess.Popen[str], timeout_s: float) -> str:
+    """Waits for the root to be solved; returns why not, or ``""``."""
+    deadline = time.monotonic() + timeout_s
+    next_check = 0.0
+    sequence_over = False
+    while True:
+        state = timeline.last_state
+        if state is not None and state.solved:
+            return ""
+        if state is not None and state.mode == "stuck":
+            return f"the planner is stuck: {state.reason}"
+        now = time.monotonic()
+        if now > deadline:
+            return f"not solved after {timeout_s:.0f} s; {_where(state)}"
+        if human.poll() is not None:
+            return f"the simulated human exited with code {human.returncode}; {_where(state)}"
+        if now >= next_check:
+            next_check = now + 1.0
+            sequence_over = sequence_over or _human_done(bus)
+        if sequence_over and now - timeline.last_progress > STALL_S:
+            return (
+                f"the human's sequence is over and nothing happened for {STALL_S:.0f} s; "
+                + _where(state)
+            )
+        time.sleep(0.05)
+
+
+def _human_done(bus: Bus) -> bool:
+    """Whether the simulated human has performed every entry of its sequence."""
+    for _, reply in bus.query(TOPICS.status, 0.5, service=HUMAN.name):
+        if isinstance(reply, ServiceStatus):
+            health = reply.health
+            return not health.get("acting") and health.get("performed") == health.get("entries")
+    return False
+
+
+def _where(state: PlannerState | None) -> str:
+    if state is None:
+        return "the planner never published its state"
+    expected = ", ".join(f"{a.action} by {a.agent} ({a.hyperarc})" for a in state.next)
+    reason = f" ({state.reason})" if state.reason else ""
+    return f"mode {state.mode}{reason}; the plan waits for {expected or 'nothing'}"
+
+
+@contextmanager
+def _cell(
+    options: LaunchOptions, config: BusConfig, log_path: Path, output: TextIO
+) -> Iterator[None]:
+    """Joins a cell whose services are all alive, or runs one in the background meanwhile."""
+    try:
+        with Bus("demo", config, connect_timeout_s=0.3) as bus:
+            alive: set[str] | None = set(bus.alive(0.5))
+    except BusError:
+        alive = None
+    needed = {spec.name for spec in SERVICES}
+    if alive is not None:
+        if not needed <= alive:
+            raise DemoError(
+                f"a router runs on {config.connect[0]} without "
+                f"{', '.join(sorted(needed - alive))}: start the whole cell with `tandem up`, "
+                "or stop it"
+            )
+        print("joining the running cell", file=output, flush=True)
+        yield
+        return
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    with log_path.open("w") as log_file:
+        supervisor = Supervisor(
+            tandem_command("router"),
+            [(spec.name, tandem_command(*spec.command(options))) for spec in SERVICES],
+            config,
+            output=log_file,
+        )
+        thread = threading.Thread(target=supervisor.run, name="supervisor", daemon=True)
+        thread.start()
+        print(f"started the cell; service logs in {log_path}", file=output, flush=True)
+        try:
+            yield
+        finally:
+            supervisor.stop()
+            thread.join(timeout=15)
+
+
+def _await_services(bus: Bus) -> None:
+    needed = {spec.name for spec in SERVICES}
+    deadline = time.monotonic() + READY_S
+    while not needed <= set(bus.alive(0.5)):
+        if time.monotonic() > deadline:
+            missing = needed - set(bus.alive(0.5))
+            raise DemoError(f"services not up after {READY_S:.0f} s: {', '.join(sorted(missing))}")
+        time.sleep(0.1)
+
+
+def print_summary(summary: dict[str, Any], as_json: bool, output: TextIO) -> None:
+    """The end of the run: JSON, or a few lines for a person."""
+    if as_json:
+        print(json.dumps(summary, indent=2), file=output)
+        return
+    print("", file=output)
+    print(f"solved: {summary['solved']} in {summary['wall_s']:.1f} s", file=output)
+    print(f"plan executed: {' '.join(summary['plan_executed'])}", file=output)
+    latency = summary["gesture_to_command_ms_median"]
+    if latency is not None:
+        print(f"gesture to robot command: {latency:.2f} ms (median)", file=output)
+    if "error" in summary:
+        print(f"error: {summary['error']}", file=output)

@@ -1,0 +1,73 @@
+"""Recognition figures: the shipped models on held-out generated people; WHARF across
+volunteers (read in place from ../shared/data/wharf, skipped where it is absent)."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+from tandem.har import (
+    ASSEMBLY_GESTURES,
+    Example,
+    ModelSet,
+    Recogniser,
+    TrainingConfig,
+    evaluate,
+    generate,
+    generate_stream,
+    load_dataset,
+    stream_recording,
+    train,
+)
+from tandem.har.bench import match_events
+from tandem.har.defaults import CONTEXT_S, TRAINING_SEEDS
+
+pytestmark = pytest.mark.slow
+
+
+def test_held_out_people_are_recognised(shipped: ModelSet) -> None:
+    first = TRAINING_SEEDS.stop + 500
+    examples = [
+        Example(label, str(seed), Path(label), generate(label, 50.0, seed, context_s=CONTEXT_S))
+        for label in ASSEMBLY_GESTURES
+        for seed in range(first, first + 20)
+    ]
+    report = evaluate(shipped, examples)
+    assert report.balanced_accuracy >= 0.98, report.confusion
+
+
+def test_continuous_streams_give_one_event_per_gesture(shipped: ModelSet) -> None:
+    recogniser = Recogniser(shipped)
+    missed = false = gestures = 0
+    for seed in range(TRAINING_SEEDS.stop + 600, TRAINING_SEEDS.stop + 606):
+        recording, spans = generate_stream(
+            ["pick_up", "screwing", "put_down", "put_down", "screwing", "pick_up"],
+            50.0,
+            seed,
+            edges=True,
+        )
+        events, _ = stream_recording(recogniser, recording)
+        matched, extra = match_events(spans, [(e.label, e.t_start, e.t_end) for e in events])
+        gestures += len(spans)
+        missed += matched.count(None)
+        false += extra
+    # measured: about 1 gesture in 60 is missed (people at the edge of the generator's spread),
+    # never a false event; docs/har.md gives the figures
+    assert false == 0, f"{false} false events"
+    assert missed <= 2, f"{missed} of {gestures} missed"
+
+
+def test_wharf_unseen_volunteer_is_recognised_above_chance(wharf: Path) -> None:
+    classes = ["Climb_stairs", "Drink_glass", "Pour_water", "Sitdown_chair"]
+    examples = load_dataset(wharf, classes)
+    training = defaultdict(list)
+    for example in examples:
+        if example.wearer != "m1":
+            training[example.label].append(example.recording)
+    models = train(training, TrainingConfig(max_components=3))
+    tested = [example for example in examples if example.wearer == "m1"]
+    report = evaluate(models, tested)
+    assert len(tested) >= 30
+    assert report.balanced_accuracy > 0.4, report.confusion  # chance: 0.25

@@ -1,0 +1,125 @@
+"""The model file: round trip, and every kind of bad file refused by name."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tandem.har import ModelFileError, ModelSet, load_models, save_models
+
+
+def test_round_trip_keeps_everything(small_models: ModelSet, tmp_path: Path) -> None:
+    path = tmp_path / "models.npz"
+    save_models(path, small_models)
+    loaded = load_models(path)
+    assert loaded.labels == small_models.labels
+    assert loaded.rate_hz == small_models.rate_hz and loaded.filter == small_models.filter
+    assert loaded.metadata == small_models.metadata
+    for before, after in zip(small_models.models, loaded.models, strict=True):
+        np.testing.assert_array_equal(before.mean, after.mean)
+        np.testing.assert_array_equal(before.covariance, after.covariance)
+        assert (before.threshold, before.scales, before.components, before.duration_s) == (
+            after.threshold,
+            after.scales,
+            after.components,
+            after.duration_s,
+        )
+
+
+def rewritten(source: Path, target: Path, header=None, **arrays) -> Path:
+    with np.load(source) as archive:
+        content = {name: archive[name] for name in archive.files}
+    if header is not None:
+        content["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    content.update(arrays)
+    content = {name: value for name, value in content.items() if value is not None}
+    with open(target, "wb") as file:
+        np.savez(file, **content)
+    return target
+
+
+@pytest.fixture
+def saved(small_models: ModelSet, tmp_path: Path) -> tuple[Path, dict]:
+    path = tmp_path / "good.npz"
+    save_models(path, small_models)
+    with np.load(path) as archive:
+        header = json.loads(archive["header"].tobytes())
+    return path, header
+
+
+def test_missing_and_non_model_files(tmp_path: Path) -> None:
+    with pytest.raises(ModelFileError, match="no such file"):
+        load_models(tmp_path / "absent.npz")
+    garbage = tmp_path / "garbage.npz"
+    garbage.write_bytes(b"not a zip archive at all")
+    with pytest.raises(ModelFileError, match=f"{garbage}: not a model file"):
+        load_models(garbage)
+    other = tmp_path / "other.npz"
+    np.savez(other, x=np.zeros(3))
+    with pytest.raises(ModelFileError, match="no header"):
+        load_models(other)
+
+
+def test_pickled_arrays_are_never_loaded(saved, tmp_path: Path) -> None:
+    path, _ = saved
+    evil = np.array([{"a": 1}], dtype=object)
+    target = tmp_path / "pickled.npz"
+    with np.load(path) as archive:
+        content = {name: archive[name] for name in archive.files}
+    content["mean_0"] = evil
+    with open(target, "wb") as file:
+        np.savez(file, **content)
+    with pytest.raises(ModelFileError, match="not a model file"):
+        load_models(target)
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda h: h.update(format="other"), "not a Tandem HAR model file"),
+        (lambda h: h.update(version=99), "version 99; this Tandem reads version 1"),
+        (lambda h: h.pop("rate_hz"), "header: rate_hz is missing"),
+        (lambda h: h["models"][0].pop("threshold"), r"models\[0\]: threshold is missing"),
+        (lambda h: h["models"][1].update(label=7), r"models\[1\].label: wrong type int"),
+        (lambda h: h["models"][0].update(threshold=-1.0), "threshold must be positive"),
+        (lambda h: h["models"].append(dict(h["models"][0])), r"models\[3\]: array mean_3"),
+        (lambda h: h.update(filter={"pass_hz": 1.0}), "filter: expected the keys"),
+    ],
+)
+def test_bad_headers_are_refused_naming_the_field(saved, tmp_path: Path, edit, message) -> None:
+    path, header = saved
+    edit(header)
+    target = rewritten(path, tmp_path / "bad.npz", header)
+    before = target.read_bytes()
+    with pytest.raises(ModelFileError, match=message):
+        load_models(target)
+    assert target.read_bytes() == before
+
+
+@pytest.mark.parametrize(
+    ("arrays", "message"),
+    [
+        ({"mean_0": np.zeros((5, 6), dtype=np.float32)}, "mean_0: expected float64"),
+        ({"covariance_1": np.zeros((3, 6, 6))}, "covariance must have shape"),
+        ({"mean_2": np.full((32, 6), np.inf)}, "must be finite"),
+    ],
+)
+def test_bad_arrays_are_refused(saved, tmp_path: Path, arrays, message) -> None:
+    path, _ = saved
+    with pytest.raises(ModelFileError, match=message):
+        load_models(rewritten(path, tmp_path / "bad.npz", **arrays))
+
+
+def test_header_that_is_not_json(saved, tmp_path: Path) -> None:
+    path, _ = saved
+    target = rewritten(path, tmp_path / "bad.npz", header=None)
+    with np.load(target) as archive:
+        content = {name: archive[name] for name in archive.files}
+    content["header"] = np.frombuffer(b"{not json", dtype=np.uint8)
+    with open(target, "wb") as file:
+        np.savez(file, **content)
+    with pytest.raises(ModelFileError, match="header: not JSON"):
+        load_models(target)

@@ -1,0 +1,114 @@
+"""The online recogniser: one event per gesture, none in idle, bad batches change nothing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tandem.har import (
+    ASSEMBLY_GESTURES,
+    ModelSet,
+    Recogniser,
+    StreamError,
+    generate_idle,
+    generate_stream,
+    stream_recording,
+)
+from tandem.har.bench import match_events
+
+
+def push_all(recogniser: Recogniser, stamps, acceleration, batch: int):
+    events = []
+    for start in range(0, len(stamps), batch):
+        step = recogniser.push(stamps[start : start + batch], acceleration[start : start + batch])
+        events += step.detections
+    return events + list(recogniser.finish())
+
+
+def test_each_gesture_of_a_stream_gives_one_event(shipped: ModelSet) -> None:
+    recording, spans = generate_stream(list(ASSEMBLY_GESTURES) * 2, 100.0, 5000, edges=True)
+    events, _ = stream_recording(Recogniser(shipped), recording)
+    matched, false = match_events(spans, [(e.label, e.t_start, e.t_end) for e in events])
+    assert None not in matched, (spans, events)
+    assert false == 0, (spans, events)
+    for event in events:
+        assert 0.0 <= event.confidence <= 1.0 and event.score < 0.0
+
+
+def test_idle_gives_no_event(shipped: ModelSet) -> None:
+    idle = generate_idle(60.0, 50.0, 5001)
+    events, _ = stream_recording(Recogniser(shipped), idle)
+    assert events == []
+
+
+def test_batching_does_not_change_the_events(shipped: ModelSet) -> None:
+    recording, _ = generate_stream(["screwing", "pick_up"], 60.0, 5002)
+    one = push_all(Recogniser(shipped), recording.stamps, recording.acceleration, 1)
+    many = push_all(Recogniser(shipped), recording.stamps, recording.acceleration, 37)
+    assert [e.label for e in one] == ["screwing", "pick_up"]
+    assert one == many
+
+
+@pytest.mark.parametrize(
+    ("stamps", "acceleration", "message"),
+    [
+        (np.array([]), np.zeros((0, 3)), "non-empty"),
+        (np.array([0.1, 0.2]), np.zeros((2, 2)), r"expected shape \(2, 3\)"),
+        (np.array([0.1, 0.2]), np.array([[0, 0, 9.8], [np.nan, 0, 9.8]]), "sample 1 is not"),
+        (np.array([0.1, np.inf]), np.zeros((2, 3)), "stamps: sample 1 is not finite"),
+        (np.array([0.2, 0.1]), np.zeros((2, 3)), "sample 1 .* does not increase"),
+    ],
+)
+def test_bad_batches_raise_and_change_nothing(shipped, stamps, acceleration, message) -> None:
+    recording, _ = generate_stream(["pick_up"], 50.0, 5003)
+    half = len(recording.stamps) // 2
+    clean = Recogniser(shipped)
+    dirty = Recogniser(shipped)
+    for recogniser in (clean, dirty):
+        recogniser.push(recording.stamps[:half], recording.acceleration[:half])
+    with pytest.raises(StreamError, match=message):
+        dirty.push(stamps + (recording.stamps[half - 1] if len(stamps) else 0), acceleration)
+    rest = (recording.stamps[half:], recording.acceleration[half:])
+    assert clean.push(*rest) == dirty.push(*rest)
+    assert clean.finish() == dirty.finish()
+
+
+def test_a_batch_from_the_past_is_refused(shipped: ModelSet) -> None:
+    recogniser = Recogniser(shipped)
+    recogniser.push(np.array([1.0, 1.02]), np.tile((0, 0, 9.8), (2, 1)))
+    with pytest.raises(StreamError, match=r"1.01 is not after the previous sample \(1.02\)"):
+        recogniser.push(np.array([1.01]), np.array([[0, 0, 9.8]]))
+
+
+def test_a_gap_restarts_the_stream(shipped: ModelSet) -> None:
+    first, _ = generate_stream(["screwing"], 50.0, 5004)
+    second, _ = generate_stream(["screwing"], 50.0, 5004, start_s=first.stamps[-1] + 10.0)
+    recogniser = Recogniser(shipped)
+    events = push_all(recogniser, first.stamps, first.acceleration, 10)
+    step = recogniser.push(second.stamps[:10], second.acceleration[:10])
+    assert step.gap_s == pytest.approx(10.0, abs=0.05)
+    later = push_all(recogniser, second.stamps[10:], second.acceleration[10:], 10)
+    fresh = push_all(Recogniser(shipped), second.stamps, second.acceleration, 10)
+    assert [e.label for e in events] == ["screwing"]
+    assert list(step.detections) + later == fresh  # as if the stream began there
+
+
+def test_latency_after_the_gesture_is_short(shipped: ModelSet) -> None:
+    recording, spans = generate_stream(["pick_up", "put_down", "screwing"], 50.0, 5005)
+    recogniser = Recogniser(shipped)
+    emitted = {}
+    for start in range(0, len(recording.stamps), 1):
+        step = recogniser.push(
+            recording.stamps[start : start + 1], recording.acceleration[start : start + 1]
+        )
+        for event in step.detections:
+            emitted[event.label] = recording.stamps[start]
+    for span in spans:
+        assert emitted[span.label] - span.t_end < 0.6, (span, emitted)
+
+
+def test_bad_options_are_refused(shipped: ModelSet) -> None:
+    with pytest.raises(ValueError, match="hold_s"):
+        Recogniser(shipped, hold_s=-1.0)
+    with pytest.raises(ValueError, match="max_overlap"):
+        Recogniser(shipped, max_overlap=2.0)

@@ -1,0 +1,134 @@
+"""``tandem har`` generate / train / evaluate / plot / record, datasets and scoring."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from support.router import Router, wait_for
+from tandem.bus import Bus
+from tandem.har import (
+    UNKNOWN,
+    DatasetError,
+    FilePrediction,
+    load_dataset,
+    load_models,
+    score,
+)
+from tandem.har.cli import register
+from tandem.har.record import record
+from tandem.messages import TOPICS, ImuBatch
+from tandem.recordings import Recording, read_recording, write_native
+
+
+def run(*argv: str) -> int:
+    parser = argparse.ArgumentParser(prog="tandem")
+    register(parser.add_subparsers(dest="command", required=True))
+    arguments = parser.parse_args(argv)
+    return arguments.handler(arguments)
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("synthetic")
+    assert run("har", "generate", "--out", str(folder), "--count", "6", "--rate", "40") == 0
+    return folder
+
+
+@pytest.mark.slow
+def test_generate_train_evaluate_plot(data: Path, tmp_path: Path, capsys) -> None:
+    assert sorted(p.name for p in data.iterdir()) == ["pick_up", "put_down", "screwing"]
+    assert len(list((data / "screwing").glob("*.csv"))) == 6
+    models = tmp_path / "models.npz"
+    assert run("har", "train", str(data), "--out", str(models)) == 0
+    assert "training [" in capsys.readouterr().err  # the progress bar
+    assert load_models(models).labels == ("pick_up", "put_down", "screwing")
+    assert run("har", "evaluate", str(models), str(data), "--json") == 0
+    report = json.loads(capsys.readouterr().out)
+    assert len(report["files"]) == 18 and report["columns"][-1] == UNKNOWN
+    assert report["accuracy"] >= 0.8  # in-sample, six people
+    assert report["step_ms_median"] > 0.0
+    assert sum(map(sum, report["confusion"])) == 18
+    picture = tmp_path / "models.png"
+    pytest.importorskip("matplotlib")
+    assert run("har", "plot", str(models), "--out", str(picture)) == 0
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_tools_report_bad_input_and_exit_2(data: Path, tmp_path: Path, capsys) -> None:
+    bad = tmp_path / "bad.npz"
+    bad.write_text("no")
+    assert run("har", "evaluate", str(bad), str(data)) == 2
+    assert f"{bad}: not a model file" in capsys.readouterr().err
+    assert run("har", "train", str(data), "--out", str(bad), "--classes", "wave") == 2
+    assert "no recordings for wave" in capsys.readouterr().err
+    assert run("har", "plot", str(tmp_path / "none.npz"), "--out", str(tmp_path / "x.png")) == 2
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_dataset_reads_folders_and_names_bad_files(tmp_path: Path) -> None:
+    for label in ("a", "b"):
+        (tmp_path / label).mkdir()
+    recording = Recording(np.arange(5) / 10.0, np.ones((5, 3)), {"wearer": "w7"})
+    write_native(tmp_path / "a" / "one.csv", recording)
+    (tmp_path / "b" / "Accelerometer-2011-01-01-00-00-00-walk-m3.txt").write_text("1 2 3\n4 5 6\n")
+    examples = load_dataset(tmp_path)
+    assert [(e.label, e.wearer) for e in examples] == [("a", "w7"), ("b", "m3")]
+    (tmp_path / "b" / "broken.txt").write_text("1 2 99\n")
+    with pytest.raises(DatasetError, match=r"broken.txt:1: codes must be in 0..63"):
+        load_dataset(tmp_path)
+    with pytest.raises(DatasetError, match="not a folder"):
+        load_dataset(tmp_path / "missing")
+
+
+def test_scores_of_hand_made_predictions() -> None:
+    def prediction(label: str, predicted: str) -> FilePrediction:
+        return FilePrediction("f", "w", label, predicted, 0.5, (predicted,))
+
+    predictions = [
+        prediction("a", "a"),
+        prediction("a", "a"),
+        prediction("a", "b"),
+        prediction("b", "b"),
+        prediction("b", UNKNOWN),
+    ]
+    report = score(predictions, ("a", "b"), 0.1)
+    assert report.confusion == ((2, 1, 0), (0, 1, 1))
+    assert report.recall == {"a": 2 / 3, "b": 0.5}
+    assert report.precision == {"a": 1.0, "b": 0.5}
+    assert report.accuracy == pytest.approx(0.6)
+    assert report.balanced_accuracy == pytest.approx((2 / 3 + 0.5) / 2)
+
+
+@pytest.mark.slow
+def test_record_writes_what_the_wearable_sent(router: Router, tmp_path: Path) -> None:
+    out = tmp_path / "recorded.csv"
+    stop = threading.Event()
+    result: list[Recording] = []
+    thread = threading.Thread(
+        target=lambda: result.append(record(router.config, "dana", out, stop=stop))
+    )
+    thread.start()
+    with Bus("wearable", router.config) as bus:
+        publisher = bus.publisher(TOPICS.imu, wearer="dana")
+        assert wait_for(publisher.matched, 10.0)
+        rows = [(0.1 * i, -0.2 * i, 9.8) for i in range(30)]
+        for seq in range(3):
+            stamps = tuple(0.02 * (10 * seq + i) for i in range(10))
+            publisher.put(
+                ImuBatch("dana", 50.0, stamps, tuple(rows[10 * seq : 10 * seq + 10]), seq)
+            )
+        publisher.put(ImuBatch("dana", 50.0, (0.0,), ((0.0, 0.0, 0.0),), 3))  # from the past
+        time.sleep(0.3)
+    stop.set()
+    thread.join(10)
+    recording = read_recording(out)
+    assert recording.metadata["wearer"] == "dana" and recording.metadata["rate_hz"] == "50"
+    np.testing.assert_allclose(recording.stamps, 0.02 * np.arange(30), atol=1e-6)
+    np.testing.assert_allclose(recording.acceleration, rows, atol=1e-4)

@@ -1,0 +1,99 @@
+"""The screwing cooperation end to end: router, every service and the simulated human, as
+real processes, through ``tandem demo``."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from support.router import free_port
+from tandem.launcher import tandem_command
+
+
+def run_demo(tmp_path: Path, *arguments: str, timeout_s: float = 400.0) -> tuple[int, dict, str]:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    env = dict(
+        os.environ,
+        TANDEM_CONNECT=endpoint,
+        TANDEM_LISTEN=endpoint,
+        TANDEM_PREFIX=f"demo{os.getpid()}",
+        TANDEM_STATE_DIR=str(tmp_path / "state"),
+        MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"),
+    )
+    result = subprocess.run(
+        [
+            *tandem_command("demo", "--headless", "--json"),
+            "--log",
+            str(tmp_path / "cell.log"),
+            *arguments,
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+    )
+    summary = json.loads(result.stdout) if result.stdout.strip().startswith("{") else {}
+    cell_log = tmp_path / "cell.log"
+    log = result.stderr + (cell_log.read_text() if cell_log.exists() else "")
+    return result.returncode, summary, log
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend", ["kinematic", "mujoco"])
+def test_optimal_order(tmp_path: Path, backend: str) -> None:
+    code, summary, log = run_demo(tmp_path, "--backend", backend)
+    assert code == 0, log[-4000:]
+    assert summary["solved"] is True
+    assert summary["plan_executed"] == ["h8", "h4", "h2", "h1"]
+    assert summary["modes"][0] == "normal" and "null" not in summary["modes"]
+    assert summary["human_actions"] == ["pick_up", "screwing", "put_down"]
+    statuses = [command["status"] for command in summary["robot_commands"]]
+    # a step may fail once on a starved machine (stale joint state) and succeed on its retry
+    assert statuses.count("failed") <= 2 and set(statuses) <= {"succeeded", "failed"}, summary
+    assert all("stale" in c["reason"] for c in summary["robot_commands"] if c["status"] == "failed")
+    plate = summary["object_positions"]["plate"]
+    assert plate[1] > 0.2, plate  # from the right of the table (y = -0.30) to its final place
+    assert summary["gesture_to_command_ms_median"] is not None
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend", ["kinematic", "mujoco"])
+def test_human_takes_the_h5_branch(tmp_path: Path, backend: str) -> None:
+    # after h8, PickUp fits h4 and h5 (ambiguous); PutDown then commits to h5
+    code, summary, log = run_demo(
+        tmp_path, "--backend", backend, "--human-sequence", "PickUp,PutDown,PickUp,Screwing,PutDown"
+    )
+    assert code == 0, log[-4000:]
+    assert summary["solved"] is True
+    assert summary["plan_executed"] == ["h8", "h5", "h3", "h2", "h1"]
+    assert "ambiguous" in summary["modes"]
+
+
+@pytest.mark.slow
+def test_out_of_context_gesture_waits_in_null_mode(tmp_path: Path) -> None:
+    code, summary, log = run_demo(
+        tmp_path, "--backend", "kinematic", "--human-sequence", "PutDown,PickUp,Screwing,PutDown"
+    )
+    assert code == 0, log[-4000:]
+    assert summary["solved"] is True
+    assert "null" in summary["modes"]
+
+
+@pytest.mark.slow
+def test_wrong_sequence_ends_with_a_clear_report(tmp_path: Path) -> None:
+    code, summary, log = run_demo(
+        tmp_path, "--backend", "kinematic", "--human-sequence", "Screwing", timeout_s=300
+    )
+    assert code == 1, log[-4000:]
+    assert summary["solved"] is False
+    assert "the plan waits for" in summary["error"]
+
+
+def test_unknown_action_in_the_sequence_is_refused(tmp_path: Path) -> None:
+    code, _, log = run_demo(tmp_path, "--human-sequence", "PickUp,Dance", timeout_s=60)
+    assert code == 2
+    assert "entry 2 'Dance': not a human action of the task" in log
