@@ -93,18 +93,28 @@ def _inject_imu(arguments: argparse.Namespace) -> int:
     return inject_imu(BusConfig.from_env(), arguments.file, arguments.rate, arguments.wearer)
 
 
+SERVICE_BENCHMARKS = {
+    "planner": ("tandem.planner.bench", "load, plan and update times vs graph size"),
+    "controller": ("tandem.controller.bench", "step time, convergence, failures vs pink"),
+    "har": ("tandem.har.bench", "recognition accuracy and cost per sample"),
+    "sim": ("tandem.sim.bench", "real-time factor of the MuJoCo work cell"),
+}
+"""``tandem bench NAME``: the module whose ``run_benchmark()`` and ``format_report()`` run it."""
+
+
+def _bench_service(arguments: argparse.Namespace) -> int:
+    import importlib
+
+    module = importlib.import_module(SERVICE_BENCHMARKS[arguments.what][0])
+    report = module.run_benchmark()
+    print(json.dumps(report, indent=2) if arguments.json else module.format_report(report))
+    return 0
+
+
 def _bench_bus(arguments: argparse.Namespace) -> int:
     from tandem.bench.bus import format_report, run_bus_benchmark
 
     report = run_bus_benchmark(arguments.count, arguments.size)
-    print(json.dumps(report, indent=2) if arguments.json else format_report(report))
-    return 0
-
-
-def _bench_planner(arguments: argparse.Namespace) -> int:
-    from tandem.planner.bench import format_report, run_benchmark
-
-    report = run_benchmark()
     print(json.dumps(report, indent=2) if arguments.json else format_report(report))
     return 0
 
@@ -126,30 +136,6 @@ def _add_backend_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--speed", type=float, help="simulation speed relative to real time (default 1)"
     )
-
-
-def _bench_controller(arguments: argparse.Namespace) -> int:
-    from tandem.controller.bench import format_report, run_benchmark
-
-    report = run_benchmark()
-    print(json.dumps(report, indent=2) if arguments.json else format_report(report))
-    return 0
-
-
-def _bench_har(arguments: argparse.Namespace) -> int:
-    from tandem.har.bench import format_report, run_benchmark
-
-    report = run_benchmark()
-    print(json.dumps(report, indent=2) if arguments.json else format_report(report))
-    return 0
-
-
-def _bench_sim(arguments: argparse.Namespace) -> int:
-    from tandem.sim.bench import format_report, run_benchmark
-
-    report = run_benchmark()
-    print(json.dumps(report, indent=2) if arguments.json else format_report(report))
-    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -221,20 +207,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench_bus.add_argument("--count", type=int, default=100_000, help="throughput messages")
     bench_bus.add_argument("--size", type=int, default=200, help="message size [bytes]")
     bench_bus.set_defaults(handler=_bench_bus)
-    bench_planner = bench.add_parser("planner", help="load, plan and update times")
-    bench_planner.add_argument("--json", action="store_true")
-    bench_planner.set_defaults(handler=_bench_planner)
-    bench_controller = bench.add_parser(
-        "controller", help="step time, convergence and failures against pink"
-    )
-    bench_controller.add_argument("--json", action="store_true")
-    bench_controller.set_defaults(handler=_bench_controller)
-    bench_har = bench.add_parser("har", help="recognition accuracy and cost per sample")
-    bench_har.add_argument("--json", action="store_true")
-    bench_har.set_defaults(handler=_bench_har)
-    bench_sim = bench.add_parser("sim", help="real-time factor of the MuJoCo work cell")
-    bench_sim.add_argument("--json", action="store_true")
-    bench_sim.set_defaults(handler=_bench_sim)
+    for name, (_, summary) in SERVICE_BENCHMARKS.items():
+        service_bench = bench.add_parser(name, help=summary)
+        service_bench.add_argument("--json", action="store_true")
+        service_bench.set_defaults(handler=_bench_service)
 
     compose = commands.add_parser("compose", help="write or check compose.yaml")
     compose.add_argument("--file", default="compose.yaml")

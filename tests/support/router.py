@@ -55,9 +55,15 @@ class Router:
         wait_port(self.port)
 
     def stop(self) -> None:
+        """SIGTERM, then SIGKILL after 5 s: zenoh's router can hang closing a link to a peer
+        that was frozen (SIGSTOP), as `tandem up` would after its grace period too."""
         if self.process is not None and self.process.poll() is None:
             self.process.terminate()
-            self.process.wait(timeout=10)
+            try:
+                self.process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(timeout=5)
 
     def spawn(self, *arguments: str, **kwargs: object) -> subprocess.Popen[str]:
         """Starts ``python ARGUMENTS`` with this router's environment."""
