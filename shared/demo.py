@@ -24,7 +24,7 @@ from typing import Any, TextIO
 from tandem.bus import Bus, BusError
 from tandem.config import BusConfig
 from tandem.human import SequenceError, parse_sequence
-from tandem.launcher import Supervisor, tandem_command
+from tandem.launcher import Supervisor, die_with_parent, tandem_command
 from tandem.messages import (
     TOPICS,
     Gesture,
@@ -192,6 +192,7 @@ def run_demo(
                 recorder = subprocess.Popen(
                     [*tandem_command(*RECORDER.command(options)), "--out", str(record)],
                     stdin=subprocess.DEVNULL,
+                    preexec_fn=die_with_parent,
                 )
             print(f"human sequence: {sequence or '(none)'}", file=output, flush=True)
             print(f"{'time':>9}  {'who':<10} {'what':<44} {'mode':<9} remaining cost", file=output)
@@ -199,6 +200,7 @@ def run_demo(
                 [*tandem_command(*HUMAN.command(options)), "--sequence", sequence],
                 env=dict(os.environ, TANDEM_LOG=os.environ.get("TANDEM_LOG", "WARNING")),
                 stdin=subprocess.DEVNULL,
+                preexec_fn=die_with_parent,
             )
             error = _watch(timeline, bus, human, timeout_s)
         finally:
