@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from itertools import pairwise
 from typing import Annotated, Generic, Literal, TypeVar
 
-from tandem.schema import SCHEMA_VERSION, Bounds, MaxItems, Message, MessageError
+from tandem.schema import SCHEMA_VERSION, Bounds, MaxItems, Message, MessageError, message
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -51,7 +51,7 @@ MAX_JOINTS = 64
 # --- wearable -> har ------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class ImuBatch(Message):
     """A batch of wrist acceleration samples from one wearable.
 
@@ -80,7 +80,7 @@ class ImuBatch(Message):
 # --- har -> planner -------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class Gesture(Message):
     """A recognised human gesture.
 
@@ -111,7 +111,7 @@ class Gesture(Message):
 # --- planner -> all -------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class NextAction(Message):
     """An action the plan asks for next.
 
@@ -126,7 +126,7 @@ class NextAction(Message):
     hyperarc: str
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class PlannerState(Message):
     """The cooperation state, published on every change and answered on query.
 
@@ -157,7 +157,7 @@ class PlannerState(Message):
     reason: str = ""
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class Suggestion(Message):
     """What the human is asked to do next.
 
@@ -177,7 +177,7 @@ class Suggestion(Message):
 CommandName = Literal["initialise", "stop", "position", "grasp", "leave", "handover", "hold"]
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class RobotCommand(Message):
     """A high-level command for the controller.
 
@@ -200,7 +200,7 @@ class RobotCommand(Message):
     timeout_s: Annotated[float, Bounds(0.0, 3600.0)] | None = None
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class RobotFeedback(Message):
     """Progress of a robot command.
 
@@ -220,7 +220,7 @@ class RobotFeedback(Message):
 # --- controller <-> backend -----------------------------------------------------------------
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class JointCommand(Message):
     """Joint velocity set-points for the backend.
 
@@ -237,10 +237,10 @@ class JointCommand(Message):
     grippers: Annotated[dict[str, Probability], MaxItems(8)] = field(default_factory=dict)
 
     def invariant(self) -> tuple[str, str] | None:
-        return _same_length(self, "velocities")
+        return _per_joint(self, "velocities")
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class JointState(Message):
     """Measured joint state from the backend.
 
@@ -259,19 +259,22 @@ class JointState(Message):
     grippers: Annotated[dict[str, Probability], MaxItems(8)] = field(default_factory=dict)
 
     def invariant(self) -> tuple[str, str] | None:
-        return _same_length(self, "positions") or _same_length(self, "velocities")
+        return _per_joint(self, "positions", "velocities")
 
 
-def _same_length(message: JointCommand | JointState, name: str) -> tuple[str, str] | None:
-    values = getattr(message, name)
-    if len(values) != len(message.names):
-        return name, f"{len(values)} values for {len(message.names)} names"
-    if len(set(message.names)) != len(message.names):
+def _per_joint(message: JointCommand | JointState, *arrays: str) -> tuple[str, str] | None:
+    """Whether each of ``arrays`` has one value per name, and the names are unique."""
+    count = len(message.names)
+    for name in arrays:
+        values = getattr(message, name)
+        if len(values) != count:
+            return name, f"{len(values)} values for {count} names"
+    if len(set(message.names)) != count:
         return "names", "duplicate joint name"
     return None
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class ObjectPose(Message):
     """Pose of one object of the work cell.
 
@@ -288,7 +291,7 @@ class ObjectPose(Message):
     held_by: str | None = None
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class WorldObjects(Message):
     """Poses of the objects of the work cell, from the backend.
 
@@ -301,7 +304,7 @@ class WorldObjects(Message):
     objects: Annotated[tuple[ObjectPose, ...], MaxItems(256)]
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class JointLimits(Message):
     """Limits of one joint.
 
@@ -318,7 +321,7 @@ class JointLimits(Message):
     velocity: Annotated[float, Bounds(0.0)]
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class BackendDescription(Message):
     """What a robot backend offers, answered on ``backend/describe``.
 
@@ -342,7 +345,7 @@ class BackendDescription(Message):
     table_height: float
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class HumanHand(Message):
     """What the human's hand does in the work cell (a simulated human, or a tracker).
 
@@ -361,7 +364,7 @@ class HumanHand(Message):
 # --- every service --------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class ServiceStatus(Message):
     """A service's answer on ``<service>/status``.
 
@@ -386,7 +389,7 @@ class ServiceStatus(Message):
     health: dict[str, str | float | bool | None] = field(default_factory=dict)
 
 
-@dataclass(frozen=True, slots=True)
+@message
 class BenchProbe(Message):
     """A timestamped filler message for ``tandem bench bus``.
 

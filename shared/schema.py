@@ -1,26 +1,45 @@
 """Typed, validated msgpack messages.
 
-A message type is a frozen dataclass deriving from :class:`Message`. Its annotations are
-its schema: ``bool``, ``int``, ``float`` (always finite), ``str``, ``Literal`` of strings,
-``list[T]``, fixed ``tuple[T, ...]``, ``dict[str, T]``, nested messages and ``T | None``, with
-optional constraints through ``Annotated`` (:class:`Bounds`, :class:`MaxItems`).
+A message type is a class deriving from :class:`Message` and decorated with :func:`message`
+(a frozen, slotted dataclass with a faster constructor). Its annotations are its schema:
+``bool``, ``int``, ``float`` (always finite), ``str``, ``Literal`` of strings, ``list[T]``,
+fixed ``tuple[T, ...]``, ``dict[str, T]``, nested messages and ``T | None``, with optional
+constraints through ``Annotated`` (:class:`Bounds`, :class:`MaxItems`).
 
 On the wire a message is a msgpack map of its fields plus ``"v"``, the schema version. Decoding
 rejects anything that does not fit the schema exactly (unknown or missing fields, wrong types,
 NaN or infinite numbers, oversize arrays or strings, values out of bounds) with a
 :class:`MessageError` naming the field, and encoding checks the same, so a malformed message
 never leaves a process either.
+
+Each message type's codec is compiled once, on first use, into two plain functions (one that
+checks and reads a decoded map, one that checks and writes a message): the common case (every
+field present, of the exact type and in range) is a few inline comparisons per field and C
+loops over arrays; anything else takes the field's full converter, which coerces what may be
+coerced (numpy scalars, ints for floats) and names the offending field.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+import sys
+import threading
 import types
 import typing
-from collections.abc import Callable
-from dataclasses import dataclass, fields
-from typing import Annotated, Any, Literal, Self, Union, get_args, get_origin
+from collections.abc import Callable, Iterable
+from dataclasses import MISSING, dataclass, fields
+from typing import (
+    Annotated,
+    Any,
+    Literal,
+    Self,
+    TypeVar,
+    Union,
+    dataclass_transform,
+    get_args,
+    get_origin,
+)
 
 import msgpack
 
@@ -217,7 +236,8 @@ def _nested(message_type: type[Message]) -> Converter:
     return convert
 
 
-def _converter(annotation: Any) -> Converter:
+def _unwrap(annotation: Any) -> tuple[Any, Bounds | None, int]:
+    """An annotation without ``Annotated``: (type, bounds, maximum number of items)."""
     bounds: Bounds | None = None
     max_items = MAX_ITEMS
     if get_origin(annotation) is Annotated:
@@ -227,6 +247,11 @@ def _converter(annotation: Any) -> Converter:
                 bounds = item
             elif isinstance(item, MaxItems):
                 max_items = item.count
+    return annotation, bounds, max_items
+
+
+def _converter(annotation: Any) -> Converter:
+    annotation, bounds, max_items = _unwrap(annotation)
     origin = get_origin(annotation)
     arguments = get_args(annotation)
     if annotation is float or annotation is int:
@@ -282,25 +307,320 @@ def _plain(value: Any) -> Any:
 
 def _is_scalar(annotation: Any) -> bool:
     """Whether values of this type go to msgpack as they are (no nested containers)."""
-    if get_origin(annotation) is Annotated:
-        annotation = get_args(annotation)[0]
+    annotation = _unwrap(annotation)[0]
     if get_origin(annotation) in (Union, types.UnionType):
         return all(_is_scalar(argument) for argument in get_args(annotation))
     return annotation in (bool, int, float, str, type(None)) or get_origin(annotation) is Literal
 
 
+# --- the fast path: checks that accept a valid value as it is ---------------------------------
+
+_FLOAT_MAX = sys.float_info.max
+_ONLY_FLOATS = {float}
+_ONLY_INTS = {int}
+_ONLY_STRINGS = {str}
+
+
+def _floats_within(values: Iterable[Any], low: float, high: float) -> bool:
+    """Whether every value is a finite float in [low, high]; C loops only."""
+    if not values:
+        return True
+    if set(map(type, values)) != _ONLY_FLOATS:
+        return False
+    total = sum(values)  # NaN or an infinity anywhere makes it non-finite
+    if not -_FLOAT_MAX <= total <= _FLOAT_MAX:  # (an overflow goes the slow way, which decides)
+        return False
+    return low <= min(values) and max(values) <= high
+
+
+def _ints_within(values: Iterable[Any], low: float, high: float) -> bool:
+    """Whether every value is an int (not a bool) in [low, high]; C loops only."""
+    if not values:
+        return True
+    return set(map(type, values)) == _ONLY_INTS and low <= min(values) and max(values) <= high
+
+
+def _strings_within(values: Iterable[Any], low: float, high: float) -> bool:
+    """Whether every value is a string of at most MAX_STRING characters (bounds unused)."""
+    if not values:
+        return True
+    return set(map(type, values)) == _ONLY_STRINGS and max(map(len, values)) <= MAX_STRING
+
+
+_ARRAY_CHECKS = {float: _floats_within, int: _ints_within, str: _strings_within}
+
+
+def _range(kind: type, bounds: Bounds | None) -> tuple[float, float]:
+    """Inclusive range of a number, infinities excluded: comparisons then reject NaN too."""
+    low, high = (bounds.low, bounds.high) if bounds else (-math.inf, math.inf)
+    if kind is int:
+        return max(low, INT_MIN), min(high, INT_MAX)
+    return max(low, -_FLOAT_MAX), min(high, _FLOAT_MAX)
+
+
+class _Constants:
+    """Names for the values a compiled codec refers to (equal values share one name)."""
+
+    def __init__(self) -> None:
+        self.namespace: dict[str, Any] = {}
+        self._names: dict[tuple[type, Any], str] = {}
+
+    def __call__(self, value: Any) -> str:
+        try:
+            key = (type(value), value)
+            hash(key)
+        except TypeError:
+            key = (type(value), id(value))  # kept alive by the namespace
+        name = self._names.get(key)
+        if name is None:
+            name = self._names[key] = f"_k{len(self._names)}"
+            self.namespace[name] = value
+        return name
+
+
+def _fast_check(annotation: Any, constant: _Constants, decoding: bool) -> str | None:
+    """A Python expression over ``{x}`` true when the value is valid as it is (so the field's
+    converter need not run), or ``None`` when every value must go through the converter.
+
+    Decoded arrays must already be tuples (the decoder asks msgpack for them); on the way out
+    lists are fine too.
+    """
+    annotation, bounds, max_items = _unwrap(annotation)
+    origin = get_origin(annotation)
+    arguments = get_args(annotation)
+    if annotation is float or annotation is int:
+        low, high = _range(annotation, bounds)
+        kind = annotation.__name__
+        return f"type({{x}}) is {kind} and {constant(low)} <= {{x}} <= {constant(high)}"
+    if annotation is str:
+        return f"type({{x}}) is str and len({{x}}) <= {MAX_STRING}"
+    if annotation is bool:
+        return "type({x}) is bool"
+    if origin is Literal:
+        return f"type({{x}}) is str and {{x}} in {constant(frozenset(arguments))}"
+    if origin in (Union, types.UnionType):
+        members = [argument for argument in arguments if argument is not type(None)]
+        if len(members) != 1 or len(members) == len(arguments):
+            return None
+        inner = _fast_check(_with(members[0], bounds, max_items), constant, decoding)
+        return None if inner is None else f"({{x}} is None or {inner})"
+    if origin is tuple or origin is list:
+        sequence = origin is list or (len(arguments) == 2 and arguments[1] is Ellipsis)
+        items = {arguments[0]} if sequence else set(arguments)
+        within = _items_within(items.pop(), bounds, constant) if len(items) == 1 else None
+        if within is None:
+            return None
+        size = f"len({{x}}) <= {max_items}" if sequence else f"len({{x}}) == {len(arguments)}"
+        arrays = "type({x}) is tuple" if decoding else "type({x}) in (tuple, list)"
+        return f"{arrays} and {size} and {within.format(x='{x}')}"
+    if origin is dict:
+        within = _items_within(arguments[1], bounds, constant)
+        if within is None:
+            return None
+        return (
+            f"type({{x}}) is dict and len({{x}}) <= {max_items} "
+            f"and _strings_within({{x}}, 0, 0) and {within.format(x='{x}.values()')}"
+        )
+    return None
+
+
+def _items_within(item: Any, bounds: Bounds | None, constant: _Constants) -> str | None:
+    """The check of every item of an array of numbers or strings, over ``{x}``."""
+    item, item_bounds, _ = _unwrap(item)
+    if item not in _ARRAY_CHECKS:
+        return None
+    low, high = _range(item, item_bounds or bounds) if item is not str else (0, 0)
+    return f"{constant(_ARRAY_CHECKS[item])}({{x}}, {constant(low)}, {constant(high)})"
+
+
+# --- compiled codecs ------------------------------------------------------------------------
+
+
 @dataclass(frozen=True)
 class _Schema:
-    """A message type's fields compiled once: (name, converter, needs conversion to plain)."""
+    """A message type's codec, compiled once.
+
+    Attributes:
+        fields: (name, converter, needs conversion to plain data) per field, in order.
+        required: Fields without a default.
+        decode: ``decode(data, prefix, versioned)``: checks a decoded map (with its version
+            field if ``versioned``) and builds the message; raises :class:`_FieldError`.
+        encode: ``encode(message, prefix)``: checks a message and returns its fields as plain
+            data, with the version; raises :class:`_FieldError`.
+        source: The Python source of both, for whoever wonders what they do.
+    """
 
     fields: tuple[tuple[str, Converter, bool], ...]
-    converters: dict[str, Converter]
     required: frozenset[str]
-    has_invariant: bool
+    decode: Callable[[dict[Any, Any], str, bool], Any]
+    encode: Callable[[Any, str], dict[str, Any]]
+    source: str
 
 
-_new = object.__new__
-_set = object.__setattr__  # frozen dataclasses are filled through object.__setattr__ too
+def _setter(cls: type, name: str) -> Callable[[Any, Any], None]:
+    """Sets a field of a new instance, bypassing the frozen ``__setattr__``."""
+    slot = cls.__dict__.get(name)
+    if type(slot).__name__ == "member_descriptor":
+        return slot.__set__
+    return lambda message, value: object.__setattr__(message, name, value)
+
+
+def _compile(cls: type[Message]) -> _Schema:
+    hints = typing.get_type_hints(cls, include_extras=True)
+    declared = fields(cls)  # type: ignore[arg-type]
+    constant = _Constants()
+    converters = {field.name: _converter(hints[field.name]) for field in declared}
+    nested = {field.name: not _is_scalar(hints[field.name]) for field in declared}
+    required = frozenset(
+        field.name
+        for field in declared
+        if field.default is field.default_factory  # both MISSING: no default
+    )
+    invariant = cls.invariant is not Message.invariant
+    check_invariant = [
+        "    problem = message.invariant()",
+        "    if problem is not None:",
+        "        raise _FieldError(prefix + problem[0], problem[1])",
+    ]
+    partial = f"{constant(_decode_partial)}({constant(cls)}"
+    decode = [
+        "def decode(data, prefix, versioned):",
+        "    if versioned:",
+        f"        if data.keys() != {constant(frozenset((*converters, VERSION_FIELD)))}:",
+        f"            return {partial}, {constant(_unversioned)}(data, prefix), prefix)",
+        f"        if data[{VERSION_FIELD!r}] != {SCHEMA_VERSION}:",
+        f"            {constant(_unversioned)}(data, prefix)",
+        f"    elif data.keys() != {constant(frozenset(converters))}:",
+        f"        return {partial}, data, prefix)",
+        f"    message = _new({constant(cls)})",
+    ]
+    encode = ["def encode(message, prefix):"]
+    for index, (name, convert) in enumerate(converters.items()):
+        convert_name = constant(convert)
+        variable = f"value{index}"
+        slow = f"{convert_name}({variable}, prefix + {name!r})"
+        decode.append(f"    {variable} = data[{name!r}]")
+        encode.append(f"    {variable} = message.{name}")
+        for lines, decoding in ((decode, True), (encode, False)):
+            fast = _fast_check(hints[name], constant, decoding)
+            if nested[name] and not decoding and fast is None:
+                lines.append(f"    {variable} = _plain({slow})")
+            elif fast is None:
+                lines.append(f"    {variable} = {slow}")
+            else:
+                lines.append(f"    if not ({fast.format(x=variable)}):")
+                lines.append(f"        {variable} = {slow}")
+                if nested[name] and not decoding:
+                    lines.append(f"        {variable} = _plain({variable})")
+        decode.append(f"    {constant(_setter(cls, name))}(message, {variable})")
+    if invariant:
+        decode += check_invariant
+        encode += check_invariant
+    decode.append("    return message")
+    items = [f"{name!r}: value{index}" for index, name in enumerate(converters)]
+    items.append(f"{VERSION_FIELD!r}: {SCHEMA_VERSION}")
+    encode.append(f"    return {{{', '.join(items)}}}")
+    source = "\n".join(decode) + "\n\n\n" + "\n".join(encode) + "\n"
+    namespace = constant.namespace | {
+        "_new": object.__new__,
+        "_plain": _plain,
+        "_FieldError": _FieldError,
+        "_strings_within": _strings_within,
+    }
+    exec(compile(source, f"<codec of {cls.__qualname__}>", "exec"), namespace)
+    return _Schema(
+        fields=tuple((name, converters[name], nested[name]) for name in converters),
+        required=required,
+        decode=namespace["decode"],
+        encode=namespace["encode"],
+        source=source,
+    )
+
+
+def _unversioned(data: dict[Any, Any], prefix: str) -> dict[Any, Any]:
+    """The map without its version field, once that is checked."""
+    version = data.pop(VERSION_FIELD, None)
+    if version != SCHEMA_VERSION:
+        raise _FieldError(
+            prefix + VERSION_FIELD, f"schema version {version!r} is not {SCHEMA_VERSION}"
+        )
+    return data
+
+
+def _decode_partial(cls: type[Message], data: dict[Any, Any], prefix: str) -> Message:
+    """Decodes a map that lacks fields with defaults, or has unknown ones."""
+    converters = {name: convert for name, convert, _ in cls._schema().fields}
+    values: dict[str, Any] = {}
+    for key, raw in data.items():
+        converter = converters.get(key) if type(key) is str else None
+        if converter is None:
+            raise _FieldError(prefix + str(key), "unknown field")
+        values[key] = converter(raw, prefix + key)
+    missing = cls._schema().required - values.keys()
+    if missing:
+        raise _FieldError(prefix + sorted(missing)[0], "missing")
+    message = cls(**values)
+    problem = message.invariant()
+    if problem is not None:
+        raise _FieldError(prefix + problem[0], problem[1])
+    return message
+
+
+class _Factory:
+    """Stands for a default built by a factory in a compiled constructor's signature."""
+
+    def __repr__(self) -> str:
+        return "<factory>"
+
+
+def _compile_init(cls: type) -> Callable[..., None]:
+    """A constructor equivalent to the frozen dataclass's, that sets the slots directly."""
+    constant = _Constants()
+    parameters, body = ["self"], []
+    for field in fields(cls):
+        name, setter = field.name, constant(_setter(cls, field.name))
+        if field.default is not MISSING:
+            parameters.append(f"{name}={constant(field.default)}")
+            body.append(f"    {setter}(self, {name})")
+        elif field.default_factory is not MISSING:
+            factory, marker = constant(field.default_factory), constant(_Factory())
+            parameters.append(f"{name}={marker}")
+            body.append(f"    {setter}(self, {factory}() if {name} is {marker} else {name})")
+        else:
+            parameters.append(name)
+            body.append(f"    {setter}(self, {name})")
+    source = f"def __init__({', '.join(parameters)}):\n" + "\n".join(body or ["    pass"]) + "\n"
+    namespace = constant.namespace
+    exec(compile(source, f"<constructor of {cls.__qualname__}>", "exec"), namespace)
+    constructor = namespace["__init__"]
+    constructor.__qualname__ = f"{cls.__qualname__}.__init__"
+    constructor.__doc__ = cls.__init__.__doc__
+    return constructor
+
+
+MessageType = TypeVar("MessageType", bound=type)
+
+
+@dataclass_transform(frozen_default=True)
+def message(cls: MessageType) -> MessageType:
+    """Makes a message type of a :class:`Message` subclass: a frozen dataclass with slots, whose
+    constructor sets the slots directly (the dataclass one spends most of its time in frozen
+    ``object.__setattr__`` calls)."""
+    if not issubclass(cls, Message):
+        raise TypeError(f"{cls.__name__} must derive from Message")
+    built = dataclass(frozen=True, slots=True)(cls)
+    built.__init__ = _compile_init(built)  # type: ignore[misc]
+    return built
+
+
+class _Packers(threading.local):
+    """One reusable msgpack packer per thread (a packer is not thread-safe)."""
+
+    def __init__(self) -> None:
+        self.packer = msgpack.Packer(use_bin_type=True)
+
+
+_packers = _Packers()
 
 
 class Message:
@@ -314,58 +634,14 @@ class Message:
     def _schema(cls) -> _Schema:
         schema = cls.__dict__.get("_compiled")
         if schema is None:
-            hints = typing.get_type_hints(cls, include_extras=True)
-            declared = fields(cls)  # type: ignore[arg-type]
-            compiled = tuple(
-                (field.name, _converter(hints[field.name]), not _is_scalar(hints[field.name]))
-                for field in declared
-            )
-            schema = _Schema(
-                fields=compiled,
-                converters={name: converter for name, converter, _ in compiled},
-                required=frozenset(
-                    field.name
-                    for field in declared
-                    if field.default is field.default_factory  # both MISSING: no default
-                ),
-                has_invariant=cls.invariant is not Message.invariant,
-            )
+            schema = _compile(cls)
             setattr(cls, "_compiled", schema)  # noqa: B010 (slotted dataclasses forbid dot-set)
         return schema
 
     @classmethod
     def _from_map(cls, data: dict[Any, Any], prefix: str = "", versioned: bool = True) -> Self:
-        schema = cls._schema()
-        converters = schema.converters
-        if versioned:
-            version = data.pop(VERSION_FIELD, None)
-            if version != SCHEMA_VERSION:
-                raise _FieldError(
-                    prefix + VERSION_FIELD,
-                    f"schema version {version!r} is not {SCHEMA_VERSION}",
-                )
-        if data.keys() == converters.keys():
-            # Every field present (the usual case): fill the instance in place, skipping the
-            # keyword handling of __init__, which costs as much as the validation.
-            message = _new(cls)
-            for name, convert, _ in schema.fields:
-                _set(message, name, convert(data[name], prefix + name))
-        else:
-            values: dict[str, Any] = {}
-            for key, raw in data.items():
-                converter = converters.get(key) if type(key) is str else None
-                if converter is None:
-                    raise _FieldError(prefix + str(key), "unknown field")
-                values[key] = converter(raw, prefix + key)
-            missing = schema.required - values.keys()
-            if missing:
-                raise _FieldError(prefix + sorted(missing)[0], "missing")
-            message = cls(**values)
-        if schema.has_invariant:
-            problem = message.invariant()
-            if problem is not None:
-                raise _FieldError(prefix + problem[0], problem[1])
-        return message
+        schema = cls.__dict__.get("_compiled") or cls._schema()
+        return schema.decode(data, prefix, versioned)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Self:
@@ -381,7 +657,7 @@ class Message:
     def decode(cls, payload: bytes) -> Self:
         """Decodes and validates a msgpack payload; raises :class:`MessageError`."""
         try:
-            data = msgpack.unpackb(payload, raw=False, strict_map_key=False)
+            data = msgpack.unpackb(payload, raw=False, strict_map_key=False, use_list=False)
         except Exception as error:  # msgpack raises several unrelated types
             raise MessageError(
                 cls.__name__, "", f"not msgpack ({type(error).__name__}: {error})"
@@ -389,7 +665,7 @@ class Message:
         if type(data) is not dict:
             raise MessageError(cls.__name__, "", f"expected a map, got {_describe(data)}")
         try:
-            return cls._from_map(data)
+            return (cls.__dict__.get("_compiled") or cls._schema()).decode(data, "", True)
         except _FieldError as error:
             raise MessageError(cls.__name__, error.path, error.reason) from None
 
@@ -400,18 +676,6 @@ class Message:
         """
         return None
 
-    def _checked(self, prefix: str) -> dict[str, Any]:
-        """The message as plain data, every field checked against the schema."""
-        data: dict[str, Any] = {}
-        for name, convert, nested in self._schema().fields:
-            value = convert(getattr(self, name), prefix + name)
-            data[name] = _plain(value) if nested else value
-        if self._schema().has_invariant:
-            problem = self.invariant()
-            if problem is not None:
-                raise _FieldError(prefix + problem[0], problem[1])
-        return data
-
     def to_dict(self) -> dict[str, Any]:
         """The message as plain maps, lists and scalars (no version field)."""
         return {
@@ -421,16 +685,16 @@ class Message:
 
     def validate(self) -> None:
         """Checks every field against the schema; raises :class:`MessageError`."""
-        try:
-            self._checked("")
-        except _FieldError as error:
-            raise MessageError(type(self).__name__, error.path, error.reason) from None
+        self._checked()
 
     def encode(self) -> bytes:
         """Validates the message and packs it as msgpack; raises :class:`MessageError`."""
+        return _packers.packer.pack(self._checked())
+
+    def _checked(self) -> dict[str, Any]:
+        """The message as plain data with its version, every field checked."""
+        schema = type(self).__dict__.get("_compiled") or self._schema()
         try:
-            data = self._checked("")
+            return schema.encode(self, "")
         except _FieldError as error:
             raise MessageError(type(self).__name__, error.path, error.reason) from None
-        data[VERSION_FIELD] = SCHEMA_VERSION
-        return msgpack.packb(data, use_bin_type=True)

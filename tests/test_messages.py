@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import types
@@ -15,6 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tandem import messages as contracts
+from tandem import schema as schema_module
 from tandem.messages import TOPICS, Gesture, ImuBatch, JointState, Message, MessageError
 from tandem.schema import MAX_ITEMS, Bounds, MaxItems
 
@@ -221,3 +223,113 @@ def test_every_key_and_message_is_documented() -> None:
         assert re.search(rf"^### {message_type.__name__}\b", text, re.M), message_type.__name__
         for name, _, _ in message_type._schema().fields:
             assert f"| `{name}` |" in text.split(f"### {message_type.__name__}")[1].split("###")[0]
+
+
+SCALARS = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-(2**70), 2**70),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([0.0, 1.0, 1e308, -1e308, 2**63, 2**63 - 1, -(2**63), -(2**63) - 1]),
+    st.text(max_size=5),
+    st.just("x" * 5000),
+)
+ANY_VALUE = st.recursive(
+    SCALARS,
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=5).map(tuple),
+        st.dictionaries(st.text(max_size=3), inner, max_size=3),
+    ),
+    max_leaves=8,
+)
+
+
+@st.composite
+def _near_valid(draw: st.DrawFn, valid: Any) -> Any:
+    """A valid value with one item (or the whole) swapped for an arbitrary scalar."""
+    if isinstance(valid, tuple) and valid:
+        index = draw(st.integers(0, len(valid) - 1))
+        return (*valid[:index], draw(SCALARS), *valid[index + 1 :])
+    if isinstance(valid, dict) and valid:
+        key = draw(st.sampled_from(sorted(valid)))
+        return valid | {key: draw(SCALARS)}
+    return draw(SCALARS)
+
+
+def _outcome(call: Any) -> tuple[str, Any]:
+    """What a call gave (its repr tells 1 from 1.0 and tuples from lists), or its error."""
+    try:
+        return "ok", repr(call())
+    except MessageError as error:
+        return "error", (error.field, error.reason)
+
+
+@pytest.mark.parametrize("message_type", MESSAGE_TYPES, ids=lambda cls: cls.__name__)
+def test_compiled_codec_agrees_with_the_field_converters(message_type: type[Message]) -> None:
+    """The compiled fast path accepts exactly what the converters accept, with equal results,
+    and rejects the rest with the converters' error."""
+    schema = message_type._schema()
+    names = [name for name, _, _ in schema.fields]
+
+    def by_converters(data: dict[str, Any]) -> Message:
+        try:
+            return schema_module._decode_partial(message_type, dict(data), "")
+        except schema_module._FieldError as error:
+            raise MessageError(message_type.__name__, error.path, error.reason) from None
+
+    def encoded_by_converters(message: Message) -> dict[str, Any]:
+        try:
+            data = {
+                name: schema_module._plain(convert(getattr(message, name), name))
+                for name, convert, _ in schema.fields
+            }
+        except schema_module._FieldError as error:
+            raise MessageError(message_type.__name__, error.path, error.reason) from None
+        problem = message.invariant()
+        if problem is not None:
+            raise MessageError(message_type.__name__, *problem)
+        return data
+
+    @FAST
+    @given(instances(message_type), st.sampled_from(names), st.data())
+    def check(message: Message, name: str, data: st.DataObject) -> None:
+        valid = getattr(message, name)
+        value = data.draw(st.one_of(ANY_VALUE, _near_valid(valid)))
+        fields = message.to_dict() | {name: value}
+        decoded = _outcome(lambda: message_type.from_dict(fields))
+        assert decoded == _outcome(lambda: by_converters(fields))
+        if decoded[0] == "ok":
+            rebuilt = message_type.from_dict(fields)
+            assert repr(message_type.decode(rebuilt.encode())) == repr(rebuilt)
+        built = dataclasses.replace(message, **{name: value})
+        assert _outcome(built.encode) == _outcome(
+            lambda: msgpack.packb(encoded_by_converters(built) | {"v": 1}, use_bin_type=True)
+        )
+
+    check()
+
+
+@pytest.mark.parametrize(
+    ("positions", "problem"),
+    [
+        ((0.0, math.nan), r"positions\[1\]: must be finite"),
+        ((math.inf, 0.0), r"positions\[0\]: must be finite"),
+        ((-math.inf, math.inf), r"positions\[0\]: must be finite"),
+        ((0.0, True), r"positions\[1\]: expected a number"),
+        ((0.0, "1"), r"positions\[1\]: expected a number"),
+    ],
+)
+def test_arrays_of_numbers_reject_every_bad_item(positions: tuple, problem: str) -> None:
+    state = JointState(stamp=0.0, names=("a", "b"), positions=positions, velocities=(0.0, 0.0))
+    with pytest.raises(MessageError, match=problem):
+        state.encode()
+    data = {**state.to_dict(), "v": 1}
+    with pytest.raises(MessageError, match=problem):
+        JointState.decode(msgpack.packb(data))
+
+
+def test_arrays_whose_sum_overflows_are_still_valid() -> None:
+    state = JointState(stamp=0.0, names=("a", "b"), positions=(1e308, 1e308), velocities=(0, 0))
+    decoded = JointState.decode(state.encode())
+    assert decoded.positions == (1e308, 1e308)
+    assert decoded.velocities == (0.0, 0.0) and type(decoded.velocities[0]) is float
