@@ -4,7 +4,10 @@ Two measurements:
 
 * the backend loop as the service runs it (a velocity command, 4 ms of physics at 1 kHz, a
   joint state) with every arm joint moving on a sine, in this process: its real-time factor,
-  median over rounds, next to that of the bare physics (``mj_step`` alone);
+  median over rounds, next to that of the bare physics (``mj_step`` alone). Each factor is
+  given per wall second and per CPU second of this process (the second is what one core
+  gives when others compete for it). The cell first settles for ``SETTLE_S`` of backend time,
+  as it is when a run starts: the objects lie at rest on the table (MuJoCo lets them sleep);
 * ``python -m tandem.sim`` paced at real time on a router of its own: joint states received
   per wall second, median over one-second windows.
 """
@@ -35,6 +38,7 @@ from .scene import load_scene
 __all__ = ["format_report", "run_benchmark"]
 
 TICK_S = 0.004
+SETTLE_S = 2.0
 AMPLITUDE_RAD_S = 0.3
 PERIOD_S = 2.0
 
@@ -47,14 +51,19 @@ def run_benchmark(rounds: int = 5, round_s: float = 1.0, rate_s: float = 3.0) ->
     build_start = time.perf_counter()
     backend = MujocoBackend(load_scene())
     load_s = time.perf_counter() - build_start
+    _loop_factor(backend, SETTLE_S)
     loop, physics = [], []
     for _ in range(rounds):
         loop.append(_loop_factor(backend, round_s))
         physics.append(_physics_factor(backend, round_s))
     rates = _publish_rates(rate_s)
     return {
-        "realtime_factor": statistics.median(loop),
-        "physics_realtime_factor": statistics.median(physics),
+        "realtime_factor": statistics.median(wall for wall, _ in loop),
+        "cpu_realtime_factor": statistics.median(cpu for _, cpu in loop),
+        "physics_realtime_factor": statistics.median(wall for wall, _ in physics),
+        "physics_cpu_realtime_factor": statistics.median(cpu for _, cpu in physics),
+        "awake_trees": int(backend.data.ntree_awake),
+        "trees": int(backend.model.ntree),
         "joint_state_rate_hz": statistics.median(rates) if rates else 0.0,
         "timestep_s": backend.model.opt.timestep,
         "rounds": rounds,
@@ -73,8 +82,12 @@ def format_report(report: dict[str, Any]) -> str:
             f"MuJoCo work cell, {report['dofs']} dofs, {report['geoms']} geoms, "
             f"dt = {report['timestep_s'] * 1000:g} ms (model load {report['model_load_s']:.2f} s)",
             f"realtime_factor          {report['realtime_factor']:8.1f} x  "
-            f"(service loop, arms moving; median of {report['rounds']})",
-            f"physics_realtime_factor  {report['physics_realtime_factor']:8.1f} x  (mj_step only)",
+            f"(service loop, arms moving; median of {report['rounds']}; "
+            f"{report['cpu_realtime_factor']:.1f} x per CPU second)",
+            f"physics_realtime_factor  {report['physics_realtime_factor']:8.1f} x  "
+            f"(mj_step only; {report['physics_cpu_realtime_factor']:.1f} x per CPU second)",
+            f"awake trees              {report['awake_trees']:8d} of {report['trees']} "
+            "(the others are objects asleep at rest)",
             f"joint_state_rate_hz      {report['joint_state_rate_hz']:8.1f} Hz "
             "(received, real-time pacing)",
         ]
@@ -90,22 +103,32 @@ def _command(backend: MujocoBackend) -> JointCommand:
     return JointCommand(stamp=backend.time_s, names=ARM_JOINT_NAMES, velocities=velocities)
 
 
-def _loop_factor(backend: MujocoBackend, duration_s: float) -> float:
-    start_s, start = backend.time_s, time.perf_counter()
+def _loop_factor(backend: MujocoBackend, duration_s: float) -> tuple[float, float]:
+    """(wall, CPU) real-time factors of the service loop over ``duration_s`` of backend time."""
+    start_s, start, start_cpu = backend.time_s, time.perf_counter(), time.process_time()
     while backend.time_s - start_s < duration_s:
         backend.command(_command(backend))
         backend.step(TICK_S)
         backend.joint_state()
-    return (backend.time_s - start_s) / (time.perf_counter() - start)
+    simulated = backend.time_s - start_s
+    return (
+        simulated / (time.perf_counter() - start),
+        simulated / (time.process_time() - start_cpu),
+    )
 
 
-def _physics_factor(backend: MujocoBackend, duration_s: float) -> float:
+def _physics_factor(backend: MujocoBackend, duration_s: float) -> tuple[float, float]:
+    """(wall, CPU) real-time factors of ``mj_step`` alone over ``duration_s``."""
     backend.command(_command(backend))
     backend.step(0.0)
     steps = round(duration_s / backend.model.opt.timestep)
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     mujoco.mj_step(backend.model, backend.data, nstep=steps)
-    return steps * backend.model.opt.timestep / (time.perf_counter() - start)
+    simulated = steps * backend.model.opt.timestep
+    return (
+        simulated / (time.perf_counter() - start),
+        simulated / (time.process_time() - start_cpu),
+    )
 
 
 def _publish_rates(duration_s: float) -> list[float]:

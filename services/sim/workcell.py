@@ -77,6 +77,7 @@ def workcell_spec(scene: Scene) -> mujoco.MjSpec:
     spec.modelname = "tandem_workcell"
     spec.option.timestep = TIMESTEP_S
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
     _prepare_robot(spec)

@@ -198,3 +198,31 @@ def test_hand_move_needs_a_pose(backend: Backend) -> None:
         backend.human_hand(HumanHand(action="move"))
     with pytest.raises(HandActionRejected, match="unknown object 'bolt'"):
         backend.human_hand(HumanHand(action="take", object="bolt"))
+
+
+def test_objects_at_rest_sleep_and_wake_for_the_gripper_and_the_hand() -> None:
+    """MuJoCo puts resting objects to sleep (they leave the solver); a grasp, a lift and the
+    hand's moves still carry them."""
+    backend = MujocoBackend(SCENE)
+    plate_tree = backend.model.body_treeid[backend.model.body("plate").id]
+    backend.step(3.0)
+    assert not backend.data.tree_awake[plate_tree]
+    before = _objects(backend)["plate"]
+    drive(backend, "right", "right/plate_pregrasp", 0.0)
+    drive(backend, "right", "right/plate_pregrasp", 1.0)
+    drive(backend, "right", "right/plate_lift", 1.0)
+    lifted = _objects(backend)["plate"]
+    assert lifted.held_by == "right_gripper"
+    assert lifted.position[2] - before.position[2] == pytest.approx(0.2, abs=0.01)
+    x, y, z = lifted.position
+    near = (x, y + 0.13, z + 0.08, 1.0, 0.0, 0.0, 0.0)
+    backend.human_hand(HumanHand(action="move", pose=near))
+    backend.step(2.0)
+    backend.human_hand(HumanHand(action="take"))
+    drive(backend, "right", "right/plate_lift", 0.0)  # the gripper lets go
+    backend.step(3.0)  # held by a still hand: may sleep
+    backend.human_hand(HumanHand(action="move", pose=(x + 0.3, *near[1:])))
+    backend.step(1.0)
+    carried = _objects(backend)["plate"]
+    assert carried.held_by == "human"
+    assert carried.position[0] - lifted.position[0] == pytest.approx(0.3, abs=0.01)
