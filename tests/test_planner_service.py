@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import signal
+import subprocess
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -96,15 +99,23 @@ class Cell:
         raise AssertionError(f"not solved after {limit} steps: {self.state()}")
 
 
-def start_planner(router: Router, journal: Path, *extra: str):
+@contextmanager
+def running_planner(router: Router, journal: Path, *extra: str) -> Iterator[subprocess.Popen]:
+    """A planner process, alive on the bus; stopped on the way out, where it must exit cleanly
+    (unless the test killed it)."""
     process = router.spawn(
         "-m", "tandem", "run", "planner", "--task", str(TASK), "--journal", str(journal), *extra
     )
-    with Bus("probe", router.config) as bus:
-        if not wait_for(lambda: "planner" in bus.alive(0.5), 20.0):
-            process.kill()
-            raise AssertionError(process.communicate()[1])
-    return process
+    try:
+        with Bus("probe", router.config) as bus:
+            if not wait_for(lambda: "planner" in bus.alive(0.5), 20.0):
+                process.kill()
+                raise AssertionError(process.communicate()[1])
+        yield process
+    finally:
+        if process.poll() is None:
+            process.terminate()
+            assert process.wait(timeout=10) == 0
 
 
 @pytest.fixture
@@ -116,8 +127,7 @@ def cell(router: Router):
 
 
 def test_first_plan_and_first_robot_command(router: Router, cell: Cell, tmp_path: Path) -> None:
-    planner = start_planner(router, tmp_path / "journal")
-    try:
+    with running_planner(router, tmp_path / "journal"):
         state = cell.state()
         assert state.plan == ("h8", "h4", "h2", "h1")
         assert state.remaining_cost == 23.0
@@ -125,14 +135,10 @@ def test_first_plan_and_first_robot_command(router: Router, cell: Cell, tmp_path
         assert wait_for(lambda: len(cell.commands) == 1)
         first = cell.commands[0]
         assert (first.command, first.arm, first.pose) == ("position", "left", "plate_approach")
-    finally:
-        planner.terminate()
-        assert planner.wait(timeout=10) == 0
 
 
 def test_optimal_cooperation_runs_to_the_root(router: Router, cell: Cell, tmp_path: Path) -> None:
-    planner = start_planner(router, tmp_path / "journal")
-    try:
+    with running_planner(router, tmp_path / "journal"):
         assert wait_for(lambda: len(cell.commands) == 1)
         done = cell.run_to_completion()
         state = cell.state()
@@ -148,60 +154,48 @@ def test_optimal_cooperation_runs_to_the_root(router: Router, cell: Cell, tmp_pa
         status = cell.status()
         assert status.errors == {}
         assert status.health["solved"] is True
-    finally:
-        planner.terminate()
-        planner.wait(timeout=10)
 
 
 def test_out_of_context_gesture_enters_null_mode(
     router: Router, cell: Cell, tmp_path: Path
 ) -> None:
-    planner = start_planner(router, tmp_path / "journal")
-    try:
+    with running_planner(router, tmp_path / "journal"):
         assert wait_for(lambda: len(cell.commands) == 1)
         cell.gesture("screwing")  # nothing active expects screwing before the plate is placed
         assert wait_for(lambda: cell.state().mode == "null")
         state = cell.state()
         assert "no active hyperarc expects it" in state.reason
         assert len(cell.commands) == 1  # the robot waits: no new command
-    finally:
-        planner.terminate()
-        planner.wait(timeout=10)
 
 
 def test_unknown_gesture_labels_are_counted_and_ignored(
     router: Router, cell: Cell, tmp_path: Path
 ) -> None:
-    planner = start_planner(router, tmp_path / "journal")
-    try:
+    with running_planner(router, tmp_path / "journal"):
         before = cell.state()
         cell.gesture("wave_hello")
         assert wait_for(lambda: cell.status().health["ignored_gestures"] == 1)
         after = cell.state()
         assert (after.mode, after.plan, after.nodes) == (before.mode, before.plan, before.nodes)
-    finally:
-        planner.terminate()
-        planner.wait(timeout=10)
 
 
 def test_sigkill_and_restart_resumes_from_the_journal(
     router: Router, cell: Cell, tmp_path: Path
 ) -> None:
     journal = tmp_path / "journal"
-    planner = start_planner(router, journal)
-    assert wait_for(lambda: len(cell.commands) == 1)
-    for _ in range(3):  # three robot steps of h8
-        command = cell.commands[-1]
-        cell.finished.add(command.id)
-        cell.finish(command)
-        count = len(cell.commands)
-        assert wait_for(lambda count=count: len(cell.commands) > count)
-    before = cell.state()
-    outstanding = cell.commands[-1]
-    planner.send_signal(signal.SIGKILL)
-    planner.wait()
-    planner = start_planner(router, journal)
-    try:
+    with running_planner(router, journal) as planner:
+        assert wait_for(lambda: len(cell.commands) == 1)
+        for _ in range(3):  # three robot steps of h8
+            command = cell.commands[-1]
+            cell.finished.add(command.id)
+            cell.finish(command)
+            count = len(cell.commands)
+            assert wait_for(lambda count=count: len(cell.commands) > count)
+        before = cell.state()
+        outstanding = cell.commands[-1]
+        planner.send_signal(signal.SIGKILL)
+        planner.wait()
+    with running_planner(router, journal):
         after = cell.state()
         assert (after.nodes, after.hyperarcs, after.plan, after.mode, after.remaining_cost) == (
             before.nodes,
@@ -216,26 +210,17 @@ def test_sigkill_and_restart_resumes_from_the_journal(
         assert cell.state().solved
         ids = [c.id for c in cell.commands]
         assert len(ids) == len(set(ids)) + 1, ids  # only the outstanding one was sent twice
-    finally:
-        planner.terminate()
-        planner.wait(timeout=10)
 
 
 def test_fresh_starts_over(router: Router, cell: Cell, tmp_path: Path) -> None:
     journal = tmp_path / "journal"
-    planner = start_planner(router, journal)
-    assert wait_for(lambda: len(cell.commands) == 1)
-    cell.finish(cell.commands[0])
-    assert wait_for(lambda: len(cell.commands) == 2)
-    planner.terminate()
-    planner.wait(timeout=10)
-    planner = start_planner(router, journal, "--fresh")
-    try:
+    with running_planner(router, journal):
+        assert wait_for(lambda: len(cell.commands) == 1)
+        cell.finish(cell.commands[0])
+        assert wait_for(lambda: len(cell.commands) == 2)
+    with running_planner(router, journal, "--fresh"):
         assert cell.state().hyperarcs["h8"] == "active"
         assert (tmp_path / "journal.old").exists()
-    finally:
-        planner.terminate()
-        planner.wait(timeout=10)
 
 
 @pytest.mark.parametrize(
@@ -275,27 +260,21 @@ def test_bad_task_file_is_a_clear_error(router: Router, tmp_path: Path) -> None:
 
 def test_unacknowledged_commands_are_sent_again(router: Router, tmp_path: Path) -> None:
     commands: list[RobotCommand] = []
-    planner = start_planner(router, tmp_path / "journal")
-    try:
-        with Bus("silent-controller", router.config) as bus:
-            bus.subscribe(TOPICS.robot_command, lambda command, key: commands.append(command))
-            assert wait_for(lambda: len(commands) >= 2, 5.0)  # no "accepted": sent again
-            assert commands[0] == commands[1]
-            bus.publisher(TOPICS.robot_feedback).put(
-                RobotFeedback(id=commands[0].id, status="accepted")
-            )
-            count = len(commands)
-            time.sleep(2.5)
-            assert len(commands) == count  # acknowledged: no more copies
-    finally:
-        planner.terminate()
-        planner.wait(timeout=10)
+    with running_planner(router, tmp_path / "journal"), Bus("silent", router.config) as bus:
+        bus.subscribe(TOPICS.robot_command, lambda command, key: commands.append(command))
+        assert wait_for(lambda: len(commands) >= 2, 5.0)  # no "accepted": sent again
+        assert commands[0] == commands[1]
+        bus.publisher(TOPICS.robot_feedback).put(
+            RobotFeedback(id=commands[0].id, status="accepted")
+        )
+        count = len(commands)
+        time.sleep(2.5)
+        assert len(commands) == count  # acknowledged: no more copies
 
 
 def test_fuzzed_inputs_change_nothing(router: Router, cell: Cell, tmp_path: Path) -> None:
     journal = tmp_path / "journal"
-    planner = start_planner(router, journal)
-    try:
+    with running_planner(router, journal) as planner:
         assert wait_for(lambda: len(cell.commands) == 1)
         before = cell.state()
         records = journal.read_text()
@@ -333,6 +312,3 @@ def test_fuzzed_inputs_change_nothing(router: Router, cell: Cell, tmp_path: Path
         assert journal.read_text() == records  # nothing was accepted
         assert planner.poll() is None
         assert len(cell.commands) == 1
-    finally:
-        planner.terminate()
-        planner.wait(timeout=10)
