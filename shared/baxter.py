@@ -21,7 +21,10 @@ FINGER_JOINTS = {
     arm: (f"{arm[0]}_gripper_l_finger_joint", f"{arm[0]}_gripper_r_finger_joint") for arm in ARMS
 }
 HAND_FRAMES = {arm: f"{arm}_hand_link" for arm in ARMS}
+# The URDF frame between the fingers that poses are given for, per arm.
 GRIPPER_FRAMES = {arm: f"{arm}_gripper" for arm in ARMS}
+# The gripper as a device on the bus (keys of joint commands' and states' `grippers`); the
+# same spelling as its frame in this URDF, which another robot's need not share.
 GRIPPERS = {arm: f"{arm}_gripper" for arm in ARMS}
 HEAD_JOINT = "head_pan"
 
