@@ -6,58 +6,15 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from planner_bruteforce import all_completions
+from planner_graphs import random_graphs
 
 from tandem.planner import Event, Mode, NextAction, Planner, Task, task_from_dict
 
 
-@st.composite
-def random_tasks(draw, *, humans: bool) -> Task:
-    """Small DAGs with shared children; steps by a human and two arms when ``humans``."""
-    leaves, inner = draw(st.integers(1, 4)), draw(st.integers(1, 5))
-    agents = ["human", "left", "right"] if humans else ["left"]
-    nodes = [
-        {"name": f"n{i}", "cost": draw(st.integers(0, 3)), "solved": i < leaves}
-        for i in range(leaves + inner)
-    ]
-    hyperarcs = []
-    for parent in range(leaves, leaves + inner):
-        for _ in range(draw(st.integers(1, 3))):
-            children = draw(
-                st.lists(st.integers(0, parent - 1), min_size=1, max_size=3, unique=True)
-            )
-            steps = [
-                {
-                    "action": draw(st.sampled_from("ABC")),
-                    "agent": draw(
-                        st.lists(st.sampled_from(agents), min_size=1, max_size=2, unique=True)
-                    ),
-                }
-                for _ in range(draw(st.integers(1, 3 if humans else 1)))
-            ]
-            hyperarcs.append(
-                {
-                    "name": f"h{len(hyperarcs)}",
-                    "parent": f"n{parent}",
-                    "children": [f"n{c}" for c in children],
-                    "cost": draw(st.integers(0, 5)),
-                    "sequential": draw(st.booleans()),
-                    "retries": draw(st.integers(0, 1)),
-                    "actions": steps,
-                }
-            )
-    return task_from_dict(
-        {
-            "name": "random",
-            "root": f"n{leaves + inner - 1}",
-            "agents": {
-                "human": {"kind": "human"},
-                "left": {"kind": "robot"},
-                "right": {"kind": "robot"},
-            },
-            "nodes": nodes,
-            "hyperarcs": hyperarcs,
-        }
-    )
+def random_tasks(*, humans: bool) -> st.SearchStrategy[Task]:
+    """Random tasks with steps by a human and two arms when ``humans``, else by one arm."""
+    agents = ("human", "left", "right") if humans else ("left",)
+    return random_graphs(agents=agents).map(task_from_dict)
 
 
 def labelling(planner: Planner):

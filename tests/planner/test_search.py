@@ -6,6 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from planner_bruteforce import all_completions, tree_cost
+from planner_graphs import random_graphs
 
 from tandem.planner import CompletionSearch, Task, task_from_dict
 from tandem.planner.bench import assembly_lattice
@@ -25,39 +26,6 @@ def assert_valid_completion(task: Task, order, solved, consumed, blocked) -> Non
         assert parent not in available and not solved[parent]
         available.add(parent)
     assert task.root_index in available
-
-
-@st.composite
-def random_graphs(draw) -> dict:
-    """Small DAGs where children are often shared between alternatives."""
-    leaves = draw(st.integers(1, 4))
-    inner = draw(st.integers(1, 5))
-    nodes = [
-        {"name": f"n{i}", "cost": draw(st.integers(0, 3)), "solved": i < leaves}
-        for i in range(leaves + inner)
-    ]
-    hyperarcs = []
-    for parent in range(leaves, leaves + inner):
-        for _ in range(draw(st.integers(1, 3))):
-            children = draw(
-                st.lists(st.integers(0, parent - 1), min_size=1, max_size=3, unique=True)
-            )
-            index = len(hyperarcs)
-            hyperarcs.append(
-                {
-                    "name": f"h{index}",
-                    "parent": f"n{parent}",
-                    "children": [f"n{c}" for c in children],
-                    "cost": draw(st.integers(0, 5)),
-                    "actions": [{"action": f"a{index}", "agent": "robot"}],
-                }
-            )
-    return {
-        "name": "random",
-        "root": f"n{leaves + inner - 1}",
-        "nodes": nodes,
-        "hyperarcs": hyperarcs,
-    }
 
 
 @st.composite
