@@ -21,6 +21,7 @@ coerced (numpy scalars, ints for floats) and names the offending field.
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 import sys
@@ -482,34 +483,34 @@ def _compile(cls: type[Message]) -> _Schema:
         "    if problem is not None:",
         "        raise _FieldError(prefix + problem[0], problem[1])",
     ]
-    partial = f"{constant(_decode_partial)}({constant(cls)}"
+    slow = constant(functools.partial(_decode_slowly, cls))
+    fetch = "; ".join(f"value{index} = data[{name!r}]" for index, name in enumerate(converters))
     decode = [
         "def decode(data, prefix, versioned):",
-        "    if versioned:",
-        f"        if data.keys() != {constant(frozenset((*converters, VERSION_FIELD)))}:",
-        f"            return {partial}, {constant(_unversioned)}(data, prefix), prefix)",
-        f"        if data[{VERSION_FIELD!r}] != {SCHEMA_VERSION}:",
-        f"            {constant(_unversioned)}(data, prefix)",
-        f"    elif data.keys() != {constant(frozenset(converters))}:",
-        f"        return {partial}, data, prefix)",
+        f"    if len(data) != {len(converters)} + versioned:",
+        f"        return {slow}(data, prefix, versioned)",
+        "    try:",  # the size is right: every field present means no other key
+        f"        {fetch}",
+        f"        if versioned and data[{VERSION_FIELD!r}] != {SCHEMA_VERSION}:",
+        f"            return {slow}(data, prefix, versioned)",
+        "    except KeyError:",
+        f"        return {slow}(data, prefix, versioned)",
         f"    message = _new({constant(cls)})",
     ]
     encode = ["def encode(message, prefix):"]
     for index, (name, convert) in enumerate(converters.items()):
-        convert_name = constant(convert)
         variable = f"value{index}"
-        slow = f"{convert_name}({variable}, prefix + {name!r})"
-        decode.append(f"    {variable} = data[{name!r}]")
+        convert_slowly = f"{constant(convert)}({variable}, prefix + {name!r})"
         encode.append(f"    {variable} = message.{name}")
         for lines, decoding in ((decode, True), (encode, False)):
             fast = _fast_check(hints[name], constant, decoding)
             if nested[name] and not decoding and fast is None:
-                lines.append(f"    {variable} = _plain({slow})")
+                lines.append(f"    {variable} = _plain({convert_slowly})")
             elif fast is None:
-                lines.append(f"    {variable} = {slow}")
+                lines.append(f"    {variable} = {convert_slowly}")
             else:
                 lines.append(f"    if not ({fast.format(x=variable)}):")
-                lines.append(f"        {variable} = {slow}")
+                lines.append(f"        {variable} = {convert_slowly}")
                 if nested[name] and not decoding:
                     lines.append(f"        {variable} = _plain({variable})")
         decode.append(f"    {constant(_setter(cls, name))}(message, {variable})")
@@ -537,14 +538,18 @@ def _compile(cls: type[Message]) -> _Schema:
     )
 
 
-def _unversioned(data: dict[Any, Any], prefix: str) -> dict[Any, Any]:
-    """The map without its version field, once that is checked."""
-    version = data.pop(VERSION_FIELD, None)
-    if version != SCHEMA_VERSION:
-        raise _FieldError(
-            prefix + VERSION_FIELD, f"schema version {version!r} is not {SCHEMA_VERSION}"
-        )
-    return data
+def _decode_slowly(
+    cls: type[Message], data: dict[Any, Any], prefix: str, versioned: bool
+) -> Message:
+    """Decodes a map the compiled codec does not take as it is: a wrong version, fields left
+    to their defaults, unknown ones."""
+    if versioned:
+        version = data.pop(VERSION_FIELD, None)
+        if version != SCHEMA_VERSION:
+            raise _FieldError(
+                prefix + VERSION_FIELD, f"schema version {version!r} is not {SCHEMA_VERSION}"
+            )
+    return _decode_partial(cls, data, prefix)
 
 
 def _decode_partial(cls: type[Message], data: dict[Any, Any], prefix: str) -> Message:

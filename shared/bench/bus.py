@@ -2,7 +2,9 @@
 
 Plain zenoh-python (raw bytes) and the Tandem bus (typed, validated msgpack) are measured side
 by side in one run, alternating, on a router of their own; the report gives medians over the
-rounds and the ratio of the two. Run as a module, this file is the receiving process.
+rounds and the ratio of the two. Besides messages per wall second, it gives the CPU time each
+side's process spends per message (all its threads), which other load on the machine
+disturbs less. Run as a module, this file is the receiving process.
 """
 
 from __future__ import annotations
@@ -81,13 +83,16 @@ def _receive(implementation: str, expected: int) -> dict[str, Any]:
     """Receiving side: collects one-way delays until ``expected`` messages or idleness."""
     delays: list[int] = []
     first_ns = last_ns = 0
+    first_cpu = last_cpu = 0.0
     done = threading.Event()
 
     def record(sent_ns: int) -> None:
-        nonlocal first_ns, last_ns
+        nonlocal first_ns, last_ns, first_cpu, last_cpu
         now = time.monotonic_ns()
         if not delays:
-            first_ns = now
+            first_ns, first_cpu = now, time.process_time()
+        elif len(delays) == expected - 1:
+            last_cpu = time.process_time()
         last_ns = now
         delays.append(now - sent_ns)
         if len(delays) >= expected:
@@ -112,6 +117,7 @@ def _receive(implementation: str, expected: int) -> dict[str, Any]:
         "latency_ms_median": delays[len(delays) // 2] / 1e6 if delays else None,
         "latency_ms_p99": delays[int(len(delays) * 0.99)] / 1e6 if delays else None,
         "msgs_per_s": (len(delays) - 1) / elapsed_s if elapsed_s > 0 else None,
+        "receiver_cpu_us": (last_cpu - first_cpu) / (expected - 1) * 1e6 if last_cpu else None,
     }
 
 
@@ -146,18 +152,21 @@ def _measure(implementation: str, config: BusConfig, phase: str, count: int, siz
         while not sender.matched() and time.monotonic() < deadline:
             time.sleep(0.01)
         period = 1.0 / LATENCY_RATE_HZ
-        start = time.monotonic()
+        start, start_cpu = time.monotonic(), time.process_time()
         for seq in range(count):
             if phase == "latency":
                 delay = start + seq * period - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
             sender.send(seq)
-        sending_s = time.monotonic() - start
+        sending_s, sending_cpu_s = time.monotonic() - start, time.process_time() - start_cpu
         output = receiver.communicate(timeout=60)[0]
     finally:
         sender.close()
-    return json.loads(output) | {"send_us_per_msg": sending_s / count * 1e6}
+    return json.loads(output) | {
+        "send_us_per_msg": sending_s / count * 1e6,
+        "sender_cpu_us": sending_cpu_s / count * 1e6,
+    }
 
 
 def run_bus_benchmark(count: int = 100_000, size: int = 200, rounds: int = ROUNDS) -> dict:
@@ -165,7 +174,14 @@ def run_bus_benchmark(count: int = 100_000, size: int = 200, rounds: int = ROUND
     port = _free_port()
     config = BusConfig(connect=(f"tcp/127.0.0.1:{port}",), listen=(f"tcp/127.0.0.1:{port}",))
     results: dict[str, dict[str, list[float]]] = {
-        name: {"latency_ms_median": [], "latency_ms_p99": [], "msgs_per_s": [], "send_us": []}
+        name: {
+            "latency_ms_median": [],
+            "latency_ms_p99": [],
+            "msgs_per_s": [],
+            "send_us": [],
+            "sender_cpu_us": [],
+            "receiver_cpu_us": [],
+        }
         for name in IMPLEMENTATIONS
     }
     with _router(config):
@@ -178,13 +194,21 @@ def run_bus_benchmark(count: int = 100_000, size: int = 200, rounds: int = ROUND
                 table["latency_ms_p99"].append(latency["latency_ms_p99"])
                 table["msgs_per_s"].append(throughput["msgs_per_s"])
                 table["send_us"].append(throughput["send_us_per_msg"])
+                table["sender_cpu_us"].append(throughput["sender_cpu_us"])
+                if throughput["receiver_cpu_us"] is not None:
+                    table["receiver_cpu_us"].append(throughput["receiver_cpu_us"])
     report: dict[str, Any] = {"message_bytes": size, "rounds": rounds, "messages": count}
     for implementation, table in results.items():
-        report[implementation] = {name: statistics.median(values) for name, values in table.items()}
+        report[implementation] = {
+            name: statistics.median(values) if values else None for name, values in table.items()
+        }
     report["latency_ratio"] = (
         report["tandem"]["latency_ms_median"] / report["zenoh"]["latency_ms_median"]
     )
     report["throughput_ratio"] = report["zenoh"]["msgs_per_s"] / report["tandem"]["msgs_per_s"]
+    for side in ("sender_cpu_us", "receiver_cpu_us"):
+        raw, typed = report["zenoh"][side], report["tandem"][side]
+        report[f"{side.removesuffix('_us')}_ratio"] = typed / raw if raw and typed else None
     return report
 
 
@@ -196,13 +220,20 @@ def format_report(report: dict) -> str:
         lines.append(
             f"{implementation:<7} latency median {figures['latency_ms_median']:.3f} ms, "
             f"p99 {figures['latency_ms_p99']:.3f} ms, {figures['msgs_per_s']:,.0f} msg/s "
-            f"(sender {figures['send_us']:.1f} us/msg)"
+            f"(sender {figures['send_us']:.1f} us/msg; CPU per message: "
+            f"sender {_figure(figures['sender_cpu_us'])} us, "
+            f"receiver {_figure(figures['receiver_cpu_us'])} us)"
         )
     lines.append(
         f"tandem/zenoh: latency x{report['latency_ratio']:.2f}, "
-        f"throughput x{report['throughput_ratio']:.2f} slower"
+        f"throughput x{report['throughput_ratio']:.2f} slower; CPU per message: sender "
+        f"x{_figure(report['sender_cpu_ratio'])}, receiver x{_figure(report['receiver_cpu_ratio'])}"
     )
     return "\n".join(lines)
+
+
+def _figure(value: float | None) -> str:
+    return "?" if value is None else f"{value:.2f}"
 
 
 def _receiver_main() -> None:
