@@ -134,6 +134,7 @@ class Commander:
         self.history: OrderedDict[str, Report] = OrderedDict()
         self._indices = {arm: self.model.arm_indices(arm) for arm in ARMS}
         self._started = False
+        self._held_known = False
 
     # --- the control loop's entry points ---------------------------------------------------
 
@@ -147,6 +148,13 @@ class Commander:
             }
             for arm in ARMS:
                 self._hold(arm)
+        if not self._held_known and snapshot.objects:  # a restarted controller: who holds what
+            self._held_known = True
+            for arm in ARMS:
+                self.held[arm] = next(
+                    (o.name for o in snapshot.objects.values() if o.held_by == GRIPPERS[arm]), None
+                )
+            self.controller.hold_object(self._shared_object() is not None)
         reports: list[Report] = []
         for command in commands:
             reports += self._submit(command, snapshot)

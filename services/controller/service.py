@@ -2,10 +2,15 @@
 
 Zenoh callbacks only store: the newest joint state and object poses (with their wall-clock
 arrival time) and the incoming commands. A control thread wakes every ``--period`` on an
-absolute schedule, checks that the joint state is fresh (at most 50 ms old), runs the
+absolute schedule, checks that the joint state is fresh (at most 80 ms old), runs the
 :class:`~tandem.controller.commander.Commander` and the cascade, and publishes the joint
 velocity command stamped with the state it was computed from. A stale state makes it
-command zero velocity and fail the running actions.
+command zero velocity and fail the running actions; commands that arrive meanwhile wait for
+a fresh state for up to 1 s (a backend coming back), then are rejected. A joint state or
+object list whose stamp goes back while its stream is fresh is rejected (a replay or a
+foreign publisher); once the stream went stale, any stamp starts a new one (a restarted
+backend starts again at 0). A control step that raises is counted and fails the running
+actions; the thread goes on.
 """
 
 from __future__ import annotations
@@ -39,16 +44,26 @@ from .model import RobotModel
 from .proxqp_solver import ProxqpSolver
 from .reach import ReachChecker
 
-__all__ = ["STALE_AFTER_S", "ControllerService"]
+__all__ = ["STALE_AFTER_S", "STALE_WAIT_S", "ControllerService"]
 
 log = logging.getLogger("tandem.controller")
 
-STALE_AFTER_S = 0.050
+STALE_AFTER_S = 0.080
+"""Joint state older than this [s, wall since arrival] is stale: the controller stops."""
+OBJECTS_STALE_AFTER_S = 0.5
+"""An object list stream is new after this long without one [s, wall] (30 Hz nominal)."""
+STALE_WAIT_S = 1.0
+"""A command that arrives while the joint state is stale waits this long for a fresh one [s]."""
 SOLVERS = {"daqp": DaqpSolver, "proxqp": ProxqpSolver}
 
 
 class _Stamped(NamedTuple):
     message: object
+    arrived: float  # wall clock [s, monotonic]
+
+
+class _Waiting(NamedTuple):
+    command: RobotCommand
     arrived: float  # wall clock [s, monotonic]
 
 
@@ -77,6 +92,8 @@ class ControllerService(Service):
         self._step_us: list[float] = []
         self._rate_hz = 0.0
         self._stale = True
+        self._stale_reason = "no joint state yet"
+        self._waiting: list[_Waiting] = []  # commands that came while the state was stale
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
@@ -112,10 +129,31 @@ class ControllerService(Service):
         super().stop()
 
     def _store_state(self, state: JointState, key: str) -> None:
-        self._joint_state = _Stamped(state, time.monotonic())
+        now = time.monotonic()
+        if self._goes_back(self._joint_state, state.stamp, now, STALE_AFTER_S, key):
+            return
+        self._joint_state = _Stamped(state, now)
 
     def _store_objects(self, objects: WorldObjects, key: str) -> None:
-        self._objects = _Stamped(objects, time.monotonic())
+        now = time.monotonic()
+        if self._goes_back(self._objects, objects.stamp, now, OBJECTS_STALE_AFTER_S, key):
+            return
+        self._objects = _Stamped(objects, now)
+
+    def _goes_back(
+        self, newest: _Stamped | None, stamp: float, now: float, fresh_s: float, key: str
+    ) -> bool:
+        """Whether ``stamp`` [s, backend time] is older than the newest one of a stream that
+        is still fresh (arrived less than ``fresh_s`` ago); counts it as an error if so."""
+        if newest is None or now - newest.arrived > fresh_s:
+            return False
+        last = newest.message.stamp  # type: ignore[attr-defined]
+        if stamp >= last:
+            return False
+        self.bus.counters.error(
+            key, f"stamp: {stamp} s is older than the newest one, {last} s; dropped"
+        )
+        return True
 
     def health(self) -> Health:
         steps = sorted(self._step_us[-500:])
@@ -127,6 +165,8 @@ class ControllerService(Service):
             "rate_hz": round(self._rate_hz, 1),
             "step_us_median": steps[len(steps) // 2] if steps else None,
             "stale": self._stale,
+            "stale_reason": self._stale_reason if self._stale else "",
+            "waiting": float(len(self._waiting)),
             "steps": float(self.stats["steps"]),
             "stale_steps": float(self.stats["stale_steps"]),
             "overruns": float(self.stats["overruns"]),
@@ -161,7 +201,10 @@ class ControllerService(Service):
                 self.stats["overruns"] += 1
                 next_wake = time.monotonic()  # do not try to catch up in a burst
             started = time.perf_counter()
-            self._control_step()
+            try:
+                self._control_step()
+            except Exception as error:  # a failed step must not end the control thread
+                self._on_step_failure(error)
             self._step_us.append((time.perf_counter() - started) * 1e6)
             if len(self._step_us) > 2000:
                 del self._step_us[:1000]
@@ -203,6 +246,9 @@ class ControllerService(Service):
         if self._stale:
             self._stale = False
             commander.hold_all()
+            log.info("joint state fresh again; %d waiting commands go ahead", len(self._waiting))
+            commands = [waiting.command for waiting in self._waiting] + commands
+            self._waiting = []
         objects = self._objects.message.objects if self._objects else ()  # type: ignore[attr-defined]
         snapshot = Snapshot(q, state.grippers, {o.name: o for o in objects}, now)
         self._publish(commander.step(snapshot, commands), state.stamp)
@@ -220,7 +266,8 @@ class ControllerService(Service):
         self.stats["steps"] += 1
 
     def _on_stale(self, stamped: _Stamped | None, now: float, commands: list[RobotCommand]) -> None:
-        """No fresh joint state: zero velocity, fail what runs, refuse new commands."""
+        """No fresh joint state: zero velocity, fail what runs; new commands wait for a fresh
+        state for :data:`STALE_WAIT_S` (or their timeout, if shorter), then fail."""
         assert self.commander is not None
         self.stats["stale_steps"] += 1
         age = (
@@ -231,10 +278,20 @@ class ControllerService(Service):
         reason = f"joint state stale ({age}; limit {STALE_AFTER_S * 1e3:.0f} ms)"
         stamp = stamped.message.stamp if stamped else 0.0  # type: ignore[attr-defined]
         reports = self.commander.fail_running(reason)
-        reports += [Report(c.id, "failed", f"rejected: {reason}") for c in commands]
+        waiting = self._waiting + [_Waiting(command, now) for command in commands]
+        self._waiting = []
+        for entry in waiting:
+            timeout = entry.command.timeout_s
+            limit = STALE_WAIT_S if timeout is None else min(STALE_WAIT_S, timeout)
+            if now - entry.arrived <= limit:
+                self._waiting.append(entry)
+                continue
+            waited = f"waited {now - entry.arrived:.1f} s"
+            reports.append(Report(entry.command.id, "failed", f"rejected: {reason}, {waited}"))
         self._publish(reports, stamp)
         if not self._stale:
             log.warning("%s: commanding zero velocity", reason)
+            self._stale_reason = reason
         self._stale = True
         if stamped is not None:
             self.command_publisher.put(
@@ -245,6 +302,17 @@ class ControllerService(Service):
                     grippers=dict(self.commander.closure),
                 )
             )
+
+    def _on_step_failure(self, error: Exception) -> None:
+        """A control step raised: counted, the running actions fail, nothing is commanded
+        (the backend's deadman holds the arms unless the next step succeeds)."""
+        log.exception("control step failed")
+        reason = f"control step failed: {type(error).__name__}: {error}"
+        self.bus.counters.error("control", reason)
+        if self.commander is not None:
+            stamped = self._joint_state
+            stamp = stamped.message.stamp if stamped else 0.0  # type: ignore[attr-defined]
+            self._publish(self.commander.fail_running(reason), stamp)
 
     def _positions(self, state: JointState) -> np.ndarray | None:
         index = {name: i for i, name in enumerate(state.names)}

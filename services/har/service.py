@@ -6,6 +6,10 @@ going back, a wearer name that does not match its key, too many wearers) is coun
 error on its key and dropped; a silence longer than the recogniser's gap restarts that
 wearer's stream and is counted too. Malformed payloads (wrong shapes, NaN) are rejected by
 the bus before they get here, and counted there.
+
+Gestures are events the planner must not miss: when a planner's liveliness token appears
+(a planner restarted after a crash), the gestures of the last :data:`REPLAY_S` are published
+again; the planner drops those it has seen by their ``seq``.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from __future__ import annotations
 import argparse
 import logging
 import time
+from collections import deque
 
 import numpy as np
 
@@ -26,10 +31,13 @@ from .model import ModelSet
 from .modelfile import load_models
 from .recogniser import Detection, Recogniser
 
-__all__ = ["MAX_WEARERS", "HarService"]
+__all__ = ["MAX_WEARERS", "REPLAY_S", "HarService"]
 
 MAX_WEARERS = 64
 """Wearers followed at once; batches of more are rejected."""
+
+REPLAY_S = 120.0
+"""Gestures this recent [s] are published again when a planner (re)appears."""
 
 log = logging.getLogger("tandem.har")
 
@@ -55,7 +63,9 @@ class HarService(Service):
         self.detections = 0
         self.stream_errors = 0
         self.last_detection: Gesture | None = None
+        self.replayed = 0
         self._seq = 0
+        self._recent: deque[tuple[float, Gesture]] = deque(maxlen=64)  # (monotonic [s], gesture)
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
@@ -76,6 +86,22 @@ class HarService(Service):
     def setup(self) -> None:
         self.publisher = self.bus.publisher(TOPICS.gesture)
         self.on(TOPICS.imu, self.on_imu)
+        self.bus.watch_alive(
+            lambda name, alive: self._inbox.put((self.on_alive, alive, name))  # service thread
+        )
+
+    def on_alive(self, alive: bool, name: str) -> None:
+        """A planner appeared: publishes the recent gestures again (it may have missed them
+        while it was down)."""
+        if name != "planner" or not alive:
+            return
+        now = time.monotonic()
+        recent = [gesture for at, gesture in self._recent if now - at <= REPLAY_S]
+        for gesture in recent:
+            self.publisher.put(gesture)
+        self.replayed += len(recent)
+        if recent:
+            log.info("a planner appeared: %d recent gestures sent again", len(recent))
 
     def health(self) -> Health:
         last = self.last_detection
@@ -85,6 +111,7 @@ class HarService(Service):
             "wearers": float(len(self.recognisers)),
             "detections": float(self.detections),
             "stream_errors": float(self.stream_errors),
+            "replayed": float(self.replayed),
             "last_detection": None
             if last is None
             else f"{last.label} by {last.wearer} at {last.t_end:.3f} s "
@@ -131,6 +158,7 @@ class HarService(Service):
             seq=self._seq,
         )
         self.publisher.put(gesture)
+        self._recent.append((time.monotonic(), gesture))
         self.detections += 1
         self.last_detection = gesture
         log.info(

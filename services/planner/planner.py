@@ -6,7 +6,7 @@ human started, cancellation, retries and modes.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 from typing import Any, NamedTuple
 
@@ -258,6 +258,36 @@ class Planner:
         return self._record(
             event,
             Outcome(result, f"{said}: {'; '.join(dict.fromkeys(messages))}", cancelled, names),
+        )
+
+    def withdraw(self, event: Event, reason: str = "") -> Outcome:
+        """A dispatched robot action did not happen through no fault of its own (the robot's
+        state was unavailable): it is offered again and no retry is used up."""
+        successors: dict[tuple, _Hypothesis] = {}
+        completed: set[Dispatch] = set()
+        for hypothesis in self._hypotheses:
+            target = self._failed_step(hypothesis, event)
+            situation = hypothesis.situation
+            if target is not None:
+                in_flight = {
+                    agent: dispatch
+                    for agent, dispatch in situation.in_flight.items()
+                    if (dispatch.hyperarc, dispatch.step) != target
+                }
+                situation = replace(situation, in_flight=in_flight)
+                completed.add(Dispatch(event.agent, *target))
+            successor = self._replan(situation) if target is not None else hypothesis
+            successors.setdefault(successor.situation.key(), successor)
+        said = f"{event.action} by {event.agent} withdrawn" + (f" ({reason})" if reason else "")
+        if not completed:
+            return self._record(
+                event, Outcome(Result.REJECTED, f"{said}: no such action is in progress")
+            )
+        cancelled = self._replace(list(successors.values()), completed)
+        names = tuple(self.task.hyperarcs[d.hyperarc].name for d in sorted(completed))
+        return self._record(
+            event,
+            Outcome(Result.RETRIED, f"{said}: offered again, no retry used", cancelled, names),
         )
 
     # --- outputs ----------------------------------------------------------------------------

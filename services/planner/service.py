@@ -5,6 +5,15 @@ that is accepted is journaled before it is applied. After each change the planne
 its state and its suggestion for the human, dispatches the robot actions the plan asks for as
 controller commands (journaled first, too), and stops those that a change of context made
 unnecessary.
+
+Faults: the planner watches the liveliness of the robot's services (:data:`ROBOT_SERVICES`).
+While one it has seen alive is gone it is paused: it sends no robot command (stops aside),
+and every command in flight counts as unacknowledged. When all are back it sends those again
+under their ids (a controller that knows an id reports its latest status, a restarted one
+starts it) and goes on. A failed robot step is offered again only after
+:data:`RETRY_DELAY_S`, longer than the liveliness lease, so that a frozen backend is noticed
+before the retry goes out; a step that failed because the robot's state was unavailable
+(:data:`UNAVAILABLE`) is withdrawn rather than failed, so it uses up no retry.
 """
 
 from __future__ import annotations
@@ -41,6 +50,16 @@ ARMS = ("left", "right", "both")
 RESEND_S = 1.0
 """A command no controller acknowledged is sent again after this long [s] (ids make it safe)."""
 
+RETRY_DELAY_S = 1.5
+"""After a robot step failed, no robot command is dispatched for this long [s]."""
+
+ROBOT_SERVICES = ("sim", "controller")
+"""Liveliness names of the services without which robot commands are pointless."""
+
+UNAVAILABLE = "joint state stale"
+"""A failure whose reason says this was the robot's state missing, not the action failing:
+the action is withdrawn and offered again, without using up a retry."""
+
 
 @dataclass
 class Dispatched:
@@ -67,7 +86,13 @@ class PlannerService(Service):
         self.pending_stops: list[RobotCommand] = []
         self.last_gesture_seq: dict[str, int] = {}
         self.ignored_gestures = 0
-        self.state_seq = 0
+        # microseconds since the epoch: a restarted planner's states follow its predecessor's
+        self.state_seq = time.time_ns() // 1000
+        self.alive: set[str] = set()
+        self.seen: set[str] = set()  # robot services seen alive since the start
+        self.pauses = 0
+        self._retry_at = 0.0  # monotonic time before which nothing is dispatched [s]
+        self._deferred = False  # a dispatch was held back (paused or retry delay)
         self._state_message = self._state_now()
         self._replay(journal.records)
 
@@ -113,16 +138,59 @@ class PlannerService(Service):
         self.bus.queryable(TOPICS.planner_state_query, lambda: self._state_message)
         self.on(TOPICS.gesture, self.on_gesture)
         self.on(TOPICS.robot_feedback, self.on_feedback)
+        self.bus.watch_alive(
+            lambda name, alive: self._inbox.put((self.on_alive, alive, name))  # service thread
+        )
         self._after_change()
 
     def tick(self) -> None:
         """Sends again the commands no controller acknowledged: they were sent before it was
-        up, or the previous run died between journaling and sending them. Command ids are
-        unique, so a controller that has one already ignores the copy."""
+        up, the previous run died between journaling and sending them, or the controller or
+        the backend went away meanwhile. Command ids are unique, so a controller that has one
+        already only reports it again. Dispatches what was held back, once it may."""
+        if self.paused:
+            return
         now = time.monotonic()
         for dispatched in self.dispatched.values():
             if dispatched.status == "sent" and now - dispatched.sent_at > RESEND_S:
                 self._send(dispatched)
+        if self._deferred and now >= self._retry_at:
+            self._after_change()
+
+    @property
+    def missing(self) -> list[str]:
+        """Robot services seen alive earlier and not alive now."""
+        return sorted(self.seen - self.alive)
+
+    @property
+    def paused(self) -> bool:
+        """Whether robot commands are held back (a robot service is missing)."""
+        return bool(self.missing)
+
+    def on_alive(self, alive: bool, name: str) -> None:
+        """A liveliness token appeared or vanished: pauses or resumes the robot's part."""
+        if name not in ROBOT_SERVICES:
+            return
+        was_paused = self.paused
+        if alive:
+            self.alive.add(name)
+            self.seen.add(name)
+        else:
+            self.alive.discard(name)
+        if self.paused and not was_paused:
+            self.pauses += 1
+            for dispatched in self.dispatched.values():
+                dispatched.status = "sent"  # to be sent again: it may be lost with the peer
+            log.warning(
+                "paused: %s not alive; %d commands in flight",
+                ", ".join(self.missing),
+                len(self.dispatched),
+            )
+        elif was_paused and not self.paused:
+            log.info("resumed: %s alive again", ", ".join(ROBOT_SERVICES))
+            for dispatched in self.dispatched.values():
+                self._send(dispatched)
+            self._after_change()
 
     def health(self) -> Health:
         state = self._state_message
@@ -135,6 +203,9 @@ class PlannerService(Service):
             "journal_records": float(len(self.journal.records)),
             "ignored_gestures": float(self.ignored_gestures),
             "commands_in_flight": float(len(self.dispatched)),
+            "paused": self.paused,
+            "paused_for": ",".join(self.missing),
+            "pauses": float(self.pauses),
         }
 
     # --- inputs ---------------------------------------------------------------------------
@@ -166,7 +237,15 @@ class PlannerService(Service):
         if feedback.status in ("accepted", "running"):
             dispatched.status = feedback.status
             return
-        data = {"id": feedback.id, "status": feedback.status, "reason": feedback.reason}
+        data: dict[str, object] = {
+            "id": feedback.id,
+            "status": feedback.status,
+            "reason": feedback.reason,
+        }
+        if feedback.status == "failed":
+            self._retry_at = time.monotonic() + RETRY_DELAY_S
+            if UNAVAILABLE in feedback.reason:
+                data["withdrawn"] = True
         self._apply(self.journal.append("feedback", data))
         self._after_change()
 
@@ -204,6 +283,8 @@ class PlannerService(Service):
                 event = Event(action.agent, action.action, action.hyperarc)
                 if data["status"] == "succeeded":
                     outcome = self.planner.apply(event)
+                elif data.get("withdrawn"):
+                    outcome = self.planner.withdraw(event, data["reason"])
                 else:
                     outcome = self.planner.fail(event, f"{data['status']}: {data['reason']}")
                 self._log(f"{action.agent}: {action.action} {data['status']}", outcome)
@@ -235,8 +316,9 @@ class PlannerService(Service):
                 RobotCommand(id=f"{command.id}-stop", command="stop", arm=command.arm)
             )
             log.info("stopped %s (%s): the human changed the context", command.id, command.command)
+        self._deferred = self.paused or time.monotonic() < self._retry_at
         busy = {dispatched.action.agent for dispatched in self.dispatched.values()}
-        for action in self.planner.next_actions():
+        for action in () if self._deferred else self.planner.next_actions():
             if self.task.kind(action.agent) != AgentKind.ROBOT or action.agent in busy:
                 continue
             command = self._command_for(action)

@@ -77,6 +77,7 @@ class Backend(ABC):
         self.velocity_command = np.zeros(len(ARM_JOINT_NAMES))
         self.closure_setpoints = dict.fromkeys(GRIPPER_NAMES, 0.0)
         self.holding = True
+        self.held_since_s = 0.0
         self.deadman_holds = 0
         self.rejected_commands = 0
         self.last_rejection = ""
@@ -125,31 +126,41 @@ class Backend(ABC):
         """Applies a joint command: named joints move at their velocity, the others hold.
 
         Raises:
-            CommandRejected: Unknown joint or gripper, or a velocity over its URDF limit; the
-                command is not applied and the previous one stays in force.
+            CommandRejected: Unknown joint or gripper, a velocity that is not finite or over
+                its URDF limit, a closure outside [0, 1]; the command is not applied and the
+                previous one stays in force.
         """
         velocities = np.zeros(len(ARM_JOINT_NAMES))
         for name, velocity in zip(command.names, command.velocities, strict=True):
             index = self._index.get(name)
             if index is None:
-                raise self._rejected(
+                raise self.reject(
                     f"unknown joint {name!r}; arm joints: {', '.join(ARM_JOINT_NAMES)}"
                 )
+            if not math.isfinite(velocity):
+                raise self.reject(f"{name} velocity {velocity} rad/s is not finite")
             if abs(velocity) > self.velocity_limit[index]:
-                raise self._rejected(
+                raise self.reject(
                     f"{name} velocity {velocity} rad/s exceeds the limit "
                     f"{self.velocity_limit[index]} rad/s"
                 )
             velocities[index] = velocity
-        for gripper in command.grippers:
+        for gripper, closure in command.grippers.items():
             if gripper not in self.closure_setpoints:
-                raise self._rejected(
+                raise self.reject(
                     f"unknown gripper {gripper!r}; grippers: {', '.join(GRIPPER_NAMES)}"
                 )
+            if not 0.0 <= closure <= 1.0:
+                raise self.reject(f"{gripper} closure {closure} is not in [0, 1]")
         self.velocity_command = velocities
         self.closure_setpoints.update(command.grippers)
         self.holding = False
         self._last_command_s = self.time_s
+
+    @property
+    def last_command_s(self) -> float | None:
+        """Backend time of the last valid command [s] (``None`` before the first)."""
+        return None if self._last_command_s == -math.inf else self._last_command_s
 
     def step(self, duration_s: float) -> None:
         """Advances the backend by ``duration_s`` [s]; holds once no valid command came for
@@ -163,6 +174,7 @@ class Backend(ABC):
                     self._advance(before_deadman)
                     duration_s -= before_deadman
                 self.holding = True
+                self.held_since_s = self.time_s
                 self.deadman_holds += 1
                 self.velocity_command = np.zeros(len(ARM_JOINT_NAMES))
                 self._hold()
@@ -256,7 +268,8 @@ class Backend(ABC):
         )
         self._apply(events)
 
-    def _rejected(self, reason: str) -> CommandRejected:
+    def reject(self, reason: str) -> CommandRejected:
+        """Counts a rejected command; returns the exception to raise."""
         self.rejected_commands += 1
         self.last_rejection = reason
         return CommandRejected(reason)

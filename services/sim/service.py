@@ -4,6 +4,10 @@ Publishes ``robot/joint_state`` every loop turn (about 250 per second of backend
 ``world/objects`` at 30 Hz of backend time, consumes ``robot/joint_command`` and
 ``world/human_hand``, and answers ``backend/describe``. Stamps are backend time; the loop
 keeps real time by default, ``--speed X`` scales it and ``--fast`` runs as fast as it can.
+
+A joint command must carry the stamp of a joint state this process published less than
+:data:`COMMAND_STAMP_WINDOW_S` ago (wall time): a command computed from an old state, from
+another run of the backend, or with a made-up stamp is rejected and never applied.
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ from __future__ import annotations
 import argparse
 import logging
 import time
+from collections import deque
 
 from tandem.bus import Bus
 from tandem.messages import TOPICS, BackendDescription, HumanHand, JointCommand
@@ -21,12 +26,20 @@ from .errors import BackendError
 from .pacing import Pacer
 from .scene import DEFAULT_SCENE, load_scene
 
-__all__ = ["BACKEND_NAMES", "OBJECTS_PERIOD_S", "SimService", "create_backend"]
+__all__ = [
+    "BACKEND_NAMES",
+    "COMMAND_STAMP_WINDOW_S",
+    "OBJECTS_PERIOD_S",
+    "SimService",
+    "create_backend",
+]
 
 log = logging.getLogger("tandem.sim")
 
 BACKEND_NAMES = ("mujoco", "kinematic")
 OBJECTS_PERIOD_S = 1 / 30
+COMMAND_STAMP_WINDOW_S = 0.5
+"""A joint command's stamp must be that of a joint state published this recently [s, wall]."""
 
 
 def create_backend(name: str, scene_path: str = str(DEFAULT_SCENE)) -> Backend:
@@ -66,6 +79,8 @@ class SimService(Service):
         self._wall_start_s = time.monotonic()
         self._sim_start_s = backend.time_s
         self._viewer = None
+        self._published: deque[tuple[float, float]] = deque()  # (wall [s], stamp [s])
+        self._recent_stamps: set[float] = set()
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
@@ -96,10 +111,23 @@ class SimService(Service):
         self._sim_start_s = self.backend.time_s
 
     def on_command(self, command: JointCommand, key: str) -> None:
+        self._forget_stamps(time.monotonic())
+        if command.stamp not in self._recent_stamps:
+            reason = (
+                f"stamp: {command.stamp} s is not that of a joint state published in the last "
+                f"{COMMAND_STAMP_WINDOW_S:g} s (now {self.backend.time_s:.3f} s); not applied"
+            )
+            self.bus.counters.error(key, str(self.backend.reject(reason)))
+            return
         try:
             self.backend.command(command)
         except BackendError as error:
             self.bus.counters.error(key, str(error))
+
+    def _forget_stamps(self, now: float) -> None:
+        published = self._published
+        while published and now - published[0][0] > COMMAND_STAMP_WINDOW_S:
+            self._recent_stamps.discard(published.popleft()[1])
 
     def on_hand(self, action: HumanHand, key: str) -> None:
         try:
@@ -109,7 +137,13 @@ class SimService(Service):
 
     def tick(self) -> None:
         self.backend.step(self.pacer.due(time.monotonic()))
-        self.joint_states.put(self.backend.joint_state())
+        state = self.backend.joint_state()
+        self.joint_states.put(state)
+        if state.stamp not in self._recent_stamps:
+            now = time.monotonic()
+            self._published.append((now, state.stamp))
+            self._recent_stamps.add(state.stamp)
+            self._forget_stamps(now)
         if self.backend.time_s >= self._next_objects_s:
             self._next_objects_s = self.backend.time_s + OBJECTS_PERIOD_S
             self.objects.put(self.backend.world_objects())
@@ -124,6 +158,8 @@ class SimService(Service):
             "time_s": self.backend.time_s,
             "realtime_factor": sim_s / wall_s if wall_s > 0 else 0.0,
             "holding": self.backend.holding,
+            "held_since_s": self.backend.held_since_s,
+            "last_command_s": self.backend.last_command_s,
             "deadman_holds": self.backend.deadman_holds,
             "rejected_commands": self.backend.rejected_commands,
             "last_rejection": self.backend.last_rejection,

@@ -1,4 +1,5 @@
-"""Malformed payloads for a message type: what a fuzzed subscriber must reject and survive."""
+"""Malformed payloads for a message type: what a fuzzed subscriber must reject and survive;
+and a raw publisher to send them."""
 
 from __future__ import annotations
 
@@ -6,7 +7,9 @@ import random
 from collections.abc import Iterator
 
 import msgpack
+from zenoh import CongestionControl
 
+from tandem.bus import Bus
 from tandem.schema import MAX_ITEMS, VERSION_FIELD, Message, MessageError
 
 WRONG_VALUES: tuple[object, ...] = (
@@ -71,3 +74,13 @@ def bad_payloads(valid: Message, seed: int = 0, random_count: int = 40) -> list[
         except MessageError:
             rejected.append(payload)
     return rejected
+
+
+def send_raw(bus: Bus, key: str, payloads: list[bytes]) -> None:
+    """Publishes ``payloads`` as they are on ``key`` (full key), waiting under congestion."""
+    publisher = bus.session.declare_publisher(key, congestion_control=CongestionControl.BLOCK)
+    try:
+        for payload in payloads:
+            publisher.put(payload)
+    finally:
+        publisher.undeclare()
