@@ -9,7 +9,14 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from tandem.config import BusConfig, ConfigError
-from tandem.services import BACKENDS, DEFAULT_TASK, LaunchOptions, find_service, service_names
+from tandem.services import (
+    BACKENDS,
+    DEFAULT_SECRETS,
+    DEFAULT_TASK,
+    LaunchOptions,
+    find_service,
+    service_names,
+)
 
 
 def _router(arguments: argparse.Namespace) -> int:
@@ -35,6 +42,9 @@ def _up(arguments: argparse.Namespace) -> int:
         fresh=arguments.fresh,
         backend=arguments.backend,
         speed=arguments.speed,
+        secure=arguments.secure,
+        secrets=arguments.secrets,
+        mtls=arguments.mtls,
     )
     try:
         return up(options, BusConfig.from_env(), arguments.duration)
@@ -52,6 +62,9 @@ def _demo(arguments: argparse.Namespace) -> int:
         fresh=True,
         backend=arguments.backend,
         speed=arguments.speed,
+        secure=arguments.secure,
+        secrets=arguments.secrets,
+        mtls=arguments.mtls,
     )
     timeline = sys.stderr if arguments.json else sys.stdout
     try:
@@ -71,10 +84,20 @@ def _demo(arguments: argparse.Namespace) -> int:
     return 0 if summary["solved"] else 1
 
 
+def _client_config(arguments: argparse.Namespace, principal: str) -> BusConfig:
+    """The bus configuration of a tool, as ``principal`` of a secure cell with ``--secure``."""
+    config = BusConfig.from_env()
+    if not arguments.secure:
+        return config
+    from tandem.security import secure_cell
+
+    return secure_cell(config, Path(arguments.secrets), arguments.mtls).config(principal)
+
+
 def _status(arguments: argparse.Namespace) -> int:
     from tandem.status import collect_status, format_status
 
-    report = collect_status(BusConfig.from_env(), arguments.timeout)
+    report = collect_status(_client_config(arguments, "observer"), arguments.timeout)
     print(json.dumps(report, indent=2) if arguments.json else format_status(report))
     return 0
 
@@ -83,14 +106,16 @@ def _inject_gesture(arguments: argparse.Namespace) -> int:
     from tandem.inject import inject_gesture
 
     return inject_gesture(
-        BusConfig.from_env(), arguments.label, arguments.confidence, arguments.wearer
+        _client_config(arguments, "har"), arguments.label, arguments.confidence, arguments.wearer
     )
 
 
 def _inject_imu(arguments: argparse.Namespace) -> int:
     from tandem.inject import inject_imu
 
-    return inject_imu(BusConfig.from_env(), arguments.file, arguments.rate, arguments.wearer)
+    return inject_imu(
+        _client_config(arguments, "human"), arguments.file, arguments.rate, arguments.wearer
+    )
 
 
 SERVICE_BENCHMARKS = {
@@ -119,6 +144,20 @@ def _bench_bus(arguments: argparse.Namespace) -> int:
     return 0
 
 
+def _certs(arguments: argparse.Namespace) -> int:
+    from tandem.acl import PRINCIPALS
+    from tandem.certs import make_secrets
+
+    secrets = make_secrets(
+        Path(arguments.out), [principal.name for principal in PRINCIPALS], arguments.force
+    )
+    print(f"{secrets.directory}: a CA, the router's certificate, and for each principal")
+    print("a certificate and a password:")
+    for principal in PRINCIPALS:
+        print(f"  {principal.name:<11} {principal.summary}")
+    return 0
+
+
 def _compose(arguments: argparse.Namespace) -> int:
     from tandem.compose import check_compose, write_compose
 
@@ -127,7 +166,7 @@ def _compose(arguments: argparse.Namespace) -> int:
         for problem in problems:
             print(f"{arguments.file}: {problem}", file=sys.stderr)
         return 1 if problems else 0
-    write_compose(arguments.file)
+    write_compose(arguments.file, arguments.secure, arguments.secrets)
     return 0
 
 
@@ -135,6 +174,18 @@ def _add_backend_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backend", choices=BACKENDS, default="mujoco", help="robot backend")
     parser.add_argument(
         "--speed", type=float, help="simulation speed relative to real time (default 1)"
+    )
+
+
+def _add_secure_options(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument(
+        "--secure", action="store_true", help=f"{what} (TLS, passwords, access control)"
+    )
+    parser.add_argument(
+        "--secrets", default=DEFAULT_SECRETS, help="certificates and passwords (`tandem certs`)"
+    )
+    parser.add_argument(
+        "--mtls", action="store_true", help="with --secure: principals known by certificate"
     )
 
 
@@ -163,6 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--fresh", action="store_true", help="start the task over")
     _add_backend_options(up)
     up.add_argument("--duration", type=float, help="stop after this many seconds")
+    _add_secure_options(up, "a secure cell")
     up.set_defaults(handler=_up)
 
     demo = commands.add_parser("demo", help="the screwing cooperation with a simulated human")
@@ -178,11 +230,13 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--timeout", type=float, default=600.0, help="give up after [s]")
     demo.add_argument("--log", default="var/demo/cell.log", help="where the services log")
     demo.add_argument("--record", help="film the run into this GIF file")
+    _add_secure_options(demo, "a secure cell")
     demo.set_defaults(handler=_demo)
 
     status = commands.add_parser("status", help="which services are alive, and their status")
     status.add_argument("--json", action="store_true")
     status.add_argument("--timeout", type=float, default=1.0, help="query timeout [s]")
+    _add_secure_options(status, "join a secure cell as the observer")
     status.set_defaults(handler=_status)
 
     inject = commands.add_parser("inject", help="test publishers").add_subparsers(
@@ -192,11 +246,13 @@ def build_parser() -> argparse.ArgumentParser:
     gesture.add_argument("label")
     gesture.add_argument("--confidence", type=float, default=1.0)
     gesture.add_argument("--wearer", default="injector")
+    _add_secure_options(gesture, "join a secure cell as har")
     gesture.set_defaults(handler=_inject_gesture)
     imu = inject.add_parser("imu", help="stream an accelerometer recording")
     imu.add_argument("file")
     imu.add_argument("--rate", type=float, help="sample rate [Hz] (default: the file's)")
     imu.add_argument("--wearer", default="injector")
+    _add_secure_options(imu, "join a secure cell as the wearable (human)")
     imu.set_defaults(handler=_inject_imu)
 
     bench = commands.add_parser("bench", help="benchmarks").add_subparsers(
@@ -212,9 +268,24 @@ def build_parser() -> argparse.ArgumentParser:
         service_bench.add_argument("--json", action="store_true")
         service_bench.set_defaults(handler=_bench_service)
 
+    certs = commands.add_parser(
+        "certs", help="make the CA, certificates and passwords of a secure cell"
+    )
+    certs.add_argument("--out", default=DEFAULT_SECRETS, help="directory to write them to")
+    certs.add_argument("--force", action="store_true", help="replace existing secrets")
+    certs.set_defaults(handler=_certs)
+
     compose = commands.add_parser("compose", help="write or check compose.yaml")
     compose.add_argument("--file", default="compose.yaml")
     compose.add_argument("--check", action="store_true", help="compare instead of writing")
+    compose.add_argument(
+        "--secure",
+        action="store_true",
+        help="write the override for a secure cell instead (e.g. --file compose.secure.yaml)",
+    )
+    compose.add_argument(
+        "--secrets", default=DEFAULT_SECRETS, help="with --secure: the host's secrets directory"
+    )
     compose.set_defaults(handler=_compose)
 
     register_graph(commands)

@@ -24,7 +24,13 @@ from typing import Any, TextIO
 from tandem.bus import Bus, BusError
 from tandem.config import BusConfig
 from tandem.human import SequenceError, parse_sequence
-from tandem.launcher import Supervisor, die_with_parent, tandem_command
+from tandem.launcher import (
+    LaunchError,
+    cell_supervisor,
+    die_with_parent,
+    open_secure_cell,
+    tandem_command,
+)
 from tandem.messages import (
     TOPICS,
     Gesture,
@@ -34,6 +40,7 @@ from tandem.messages import (
     ServiceStatus,
     WorldObjects,
 )
+from tandem.security import SecureCell
 from tandem.services import HUMAN, RECORDER, SERVICES, LaunchOptions
 
 READY_S = 60.0
@@ -172,12 +179,17 @@ def run_demo(
         parse_sequence(sequence, gestures)
     except SequenceError as error:
         raise DemoError(str(error)) from None
+    try:
+        cell = open_secure_cell(options, config)
+    except LaunchError as error:
+        raise DemoError(str(error)) from None
+    client = config if cell is None else cell.config("observer")
     timeline = Timeline(output=output)
     started = time.monotonic()
     human: subprocess.Popen[str] | None = None
     recorder: subprocess.Popen[str] | None = None
     error = ""
-    with _cell(options, config, log_path, output), Bus("demo", config) as bus:
+    with _cell(options, config, log_path, output, cell), Bus("demo", client) as bus:
         try:
             _await_services(bus)
             bus.subscribe(TOPICS.gesture, timeline.on_gesture)
@@ -191,6 +203,7 @@ def run_demo(
             if record is not None:
                 recorder = subprocess.Popen(
                     [*tandem_command(*RECORDER.command(options)), "--out", str(record)],
+                    env=_environment(cell, RECORDER.name),
                     stdin=subprocess.DEVNULL,
                     preexec_fn=die_with_parent,
                 )
@@ -198,7 +211,8 @@ def run_demo(
             print(f"{'time':>9}  {'who':<10} {'what':<44} {'mode':<9} remaining cost", file=output)
             human = subprocess.Popen(
                 [*tandem_command(*HUMAN.command(options)), "--sequence", sequence],
-                env=dict(os.environ, TANDEM_LOG=os.environ.get("TANDEM_LOG", "WARNING")),
+                env=_environment(cell, HUMAN.name)
+                | {"TANDEM_LOG": os.environ.get("TANDEM_LOG", "WARNING")},
                 stdin=subprocess.DEVNULL,
                 preexec_fn=die_with_parent,
             )
@@ -213,6 +227,11 @@ def run_demo(
     if error:
         summary["error"] = error
     return summary
+
+
+def _environment(cell: SecureCell | None, name: str) -> dict[str, str]:
+    """The environment of a helper process: this one's, with ``name``'s secure settings."""
+    return dict(os.environ) | ({} if cell is None else cell.environment(name))
 
 
 def _watch(timeline: Timeline, bus: Bus, human: subprocess.Popen[str], timeout_s: float) -> str:
@@ -261,11 +280,17 @@ def _where(state: PlannerState | None) -> str:
 
 @contextmanager
 def _cell(
-    options: LaunchOptions, config: BusConfig, log_path: Path, output: TextIO
+    options: LaunchOptions,
+    config: BusConfig,
+    log_path: Path,
+    output: TextIO,
+    secure: SecureCell | None = None,
 ) -> Iterator[None]:
-    """Joins a cell whose services are all alive, or runs one in the background meanwhile."""
+    """Joins a cell whose services are all alive, or runs one in the background meanwhile
+    (a ``secure`` one when given, joined as the observer)."""
+    client = config if secure is None else secure.config("observer")
     try:
-        with Bus("demo", config, connect_timeout_s=0.3) as bus:
+        with Bus("demo", client, connect_timeout_s=0.3) as bus:
             alive: set[str] | None = set(bus.alive(0.5))
     except BusError:
         alive = None
@@ -273,7 +298,7 @@ def _cell(
     if alive is not None:
         if not needed <= alive:
             raise DemoError(
-                f"a router runs on {config.connect[0]} without "
+                f"a router runs on {client.connect[0]} without "
                 f"{', '.join(sorted(needed - alive))}: start the whole cell with `tandem up`, "
                 "or stop it"
             )
@@ -282,12 +307,7 @@ def _cell(
         return
     log_path.parent.mkdir(parents=True, exist_ok=True)
     with log_path.open("w") as log_file:
-        supervisor = Supervisor(
-            tandem_command("router"),
-            [(spec.name, tandem_command(*spec.command(options))) for spec in SERVICES],
-            config,
-            output=log_file,
-        )
+        supervisor = cell_supervisor(options, config, log_file, secure)
         thread = threading.Thread(target=supervisor.run, name="supervisor", daemon=True)
         thread.start()
         print(f"started the cell; service logs in {log_path}", file=output, flush=True)

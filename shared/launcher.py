@@ -4,6 +4,8 @@ Each child's output is prefixed with its name; a child that exits is restarted w
 exponential backoff (reset once it has run for a while); SIGINT/SIGTERM stops every service,
 then the router, and kills whatever is still there after a grace period, so nothing is left
 behind. Children also receive SIGTERM if the launcher itself dies (Linux ``PR_SET_PDEATHSIG``).
+In a secure cell (``--secure``, docs/security.md) every child gets its own credentials and the
+router its certificate, passwords and access control, through its environment.
 """
 
 from __future__ import annotations
@@ -18,11 +20,13 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import IO
 
-from tandem.config import BusConfig
+from tandem.config import BusConfig, ConfigError
+from tandem.security import ROUTER, SecureCell, secure_cell
 from tandem.services import SERVICES, LaunchOptions
 
 BACKOFF_INITIAL_S = 0.5
@@ -51,6 +55,8 @@ class Child:
 
     name: str
     argv: tuple[str, ...]
+    environment: Mapping[str, str] = field(default_factory=dict)
+    restart_argv: tuple[str, ...] | None = None
     process: subprocess.Popen[str] | None = None
     started_at: float = 0.0
     restarts: int = 0
@@ -68,6 +74,10 @@ class Supervisor:
         config: Bus configuration (the router's listen endpoint is awaited before services
             start).
         output: Where the prefixed logs go.
+        environments: Variables added to the environment of a child, by name (``router`` for
+            the router), e.g. each one's credentials in a secure cell.
+        restarts: The command line a service runs when restarted, by name, where it differs
+            from its first (a planner started with ``--fresh`` resumes from its journal).
     """
 
     def __init__(
@@ -76,9 +86,15 @@ class Supervisor:
         services: Sequence[tuple[str, tuple[str, ...]]],
         config: BusConfig,
         output: IO[str] | None = None,
+        environments: Mapping[str, Mapping[str, str]] | None = None,
+        restarts: Mapping[str, tuple[str, ...]] | None = None,
     ) -> None:
-        self.router = Child("router", router)
-        self.services = [Child(name, argv) for name, argv in services]
+        extra = environments or {}
+        again = restarts or {}
+        self.router = Child("router", router, extra.get("router", {}))
+        self.services = [
+            Child(name, argv, extra.get(name, {}), again.get(name)) for name, argv in services
+        ]
         self.service_names = [child.name for child in self.services]
         self.config = config
         self.output = output or sys.stdout
@@ -121,7 +137,7 @@ class Supervisor:
         return 0
 
     def _start(self, child: Child) -> None:
-        environment = dict(os.environ, PYTHONUNBUFFERED="1")
+        environment = dict(os.environ, PYTHONUNBUFFERED="1") | dict(child.environment)
         child.process = subprocess.Popen(
             child.argv,
             stdin=subprocess.DEVNULL,
@@ -163,6 +179,7 @@ class Supervisor:
         if child.restart_at is not None:
             if now >= child.restart_at:
                 child.restarts += 1
+                child.argv = child.restart_argv or child.argv
                 self._start(child)
             return
         process = child.process
@@ -227,6 +244,41 @@ def tandem_command(*arguments: str) -> tuple[str, ...]:
     return (sys.executable, "-m", "tandem", *arguments)
 
 
+def open_secure_cell(options: LaunchOptions, config: BusConfig) -> SecureCell | None:
+    """The secure settings of the cell, if ``options.secure``; raises :class:`LaunchError`
+    when its secrets are unusable (a file missing, ...)."""
+    if not options.secure:
+        return None
+    try:
+        return secure_cell(config, Path(options.secrets), options.mtls)
+    except ConfigError as error:
+        raise LaunchError(str(error)) from error
+
+
+def cell_supervisor(
+    options: LaunchOptions,
+    config: BusConfig,
+    output: IO[str] | None = None,
+    cell: SecureCell | None = None,
+) -> Supervisor:
+    """The supervisor of the router and every registered service (each with its own
+    credentials in a secure ``cell``). A cell started ``fresh`` starts over once: services
+    restarted later resume from their journals."""
+    resume = replace(options, fresh=False)
+    return Supervisor(
+        tandem_command("router"),
+        [(spec.name, tandem_command(*spec.command(options))) for spec in SERVICES],
+        config if cell is None else cell.config(ROUTER),
+        output,
+        None if cell is None else cell.environments(),
+        {
+            spec.name: tandem_command(*spec.command(resume))
+            for spec in SERVICES
+            if spec.command(resume) != spec.command(options)
+        },
+    )
+
+
 def up(
     options: LaunchOptions,
     config: BusConfig,
@@ -234,12 +286,7 @@ def up(
     output: IO[str] | None = None,
 ) -> int:
     """Starts the router and every registered service; returns when stopped."""
-    supervisor = Supervisor(
-        tandem_command("router"),
-        [(spec.name, tandem_command(*spec.command(options))) for spec in SERVICES],
-        config,
-        output,
-    )
+    supervisor = cell_supervisor(options, config, output, open_secure_cell(options, config))
     previous = {
         number: signal.signal(number, lambda *_: supervisor.stop())
         for number in (signal.SIGINT, signal.SIGTERM)

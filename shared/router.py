@@ -21,7 +21,7 @@ def run_router(config: BusConfig) -> int:
     }
     try:
         with Bus("router", config, mode="router"):
-            log.info("router listening on %s", ", ".join(config.listen))
+            log.info("router listening on %s%s", ", ".join(config.listen), _guards(config))
             stopping.wait()
     except (BusError, ConfigError) as error:
         log.error("router: %s", error)
@@ -31,3 +31,17 @@ def run_router(config: BusConfig) -> int:
             signal.signal(number, handler)
     log.info("router stopped")
     return 0
+
+
+def _guards(config: BusConfig) -> str:
+    """What the router enforces, for its log: `` (passwords, mutual TLS, ...)``."""
+    guards = [
+        name
+        for name, on in (
+            ("passwords", config.users_file is not None),
+            ("mutual TLS" if config.mtls else "TLS", config.tls_cert is not None),
+            (f"access control by {config.acl}", config.acl is not None),
+        )
+        if on
+    ]
+    return f" ({', '.join(guards)})" if guards else ""

@@ -11,6 +11,7 @@ if TYPE_CHECKING:
     from tandem.service import Service
 
 DEFAULT_TASK = "tasks/screwing.yaml"
+DEFAULT_SECRETS = ".tandem/secrets"
 
 
 @dataclass(frozen=True)
@@ -23,6 +24,10 @@ class LaunchOptions:
         fresh: Start the task over instead of resuming from the journals.
         backend: Robot backend the ``sim`` service runs (``mujoco`` or ``kinematic``).
         speed: Simulation speed relative to real time (``None``: real time).
+        secure: TLS, a password per service and the router's access control
+            (docs/security.md).
+        secrets: Directory of the secure cell's certificates and passwords (made on first use).
+        mtls: In a secure cell, services are known by their certificates (mutual TLS).
     """
 
     task: str = DEFAULT_TASK
@@ -30,6 +35,9 @@ class LaunchOptions:
     fresh: bool = False
     backend: str = "mujoco"
     speed: float | None = None
+    secure: bool = False
+    secrets: str = DEFAULT_SECRETS
+    mtls: bool = False
 
 
 @dataclass(frozen=True)

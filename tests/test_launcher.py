@@ -16,10 +16,10 @@ import pytest
 import yaml
 
 from support.router import ROOT, Router, free_port, wait_for
-from tandem.bus import Bus
+from tandem.bus import Bus, BusError
 from tandem.compose import check_compose, compose_document
 from tandem.config import BusConfig
-from tandem.launcher import tandem_command
+from tandem.launcher import cell_supervisor, tandem_command
 from tandem.messages import TOPICS, ImuBatch, ServiceStatus
 from tandem.recordings import Recording, write_native
 from tandem.services import SERVICES, LaunchOptions, find_service
@@ -32,6 +32,7 @@ supervisor = Supervisor(
     tandem_command("router"),
     [("echo", (sys.executable, {echo!r}))],
     BusConfig.from_env(),
+    restarts={{"echo": (sys.executable, {echo!r}, "--started-as", "restart")}},
 )
 import signal
 signal.signal(signal.SIGINT, lambda *_: supervisor.stop())
@@ -41,7 +42,11 @@ sys.exit(supervisor.run())
 
 
 def echo_status(config: BusConfig) -> ServiceStatus | None:
-    with Bus("probe", config, connect_timeout_s=5.0) as bus:
+    try:
+        bus = Bus("probe", config, connect_timeout_s=5.0)
+    except BusError:  # the router is not up yet (slow on a loaded machine)
+        return None
+    with bus:
         replies = bus.query(TOPICS.status, 1.0, service="echo")
     return replies[0][1] if replies and isinstance(replies[0][1], ServiceStatus) else None
 
@@ -85,9 +90,12 @@ def test_crashed_service_is_restarted(launched) -> None:
     first = echo_status(config)
     assert first is not None
     os.kill(first.pid, signal.SIGKILL)
+    assert first.health["started_as"] == "first"
     assert wait_for(
         lambda: (status := echo_status(config)) is not None and status.pid != first.pid, 10.0
     ), "echo was not restarted"
+    restarted = echo_status(config)
+    assert restarted is not None and restarted.health["started_as"] == "restart"
     process.send_signal(signal.SIGINT)
     output = process.communicate(timeout=10)[0]
     assert "echo exited (signal SIGKILL); restarting in 0.5 s" in output
@@ -171,6 +179,15 @@ def test_inject_imu_streams_a_recording(router: Router, tmp_path: Path) -> None:
     received = np.array([a for batch in batches for a in batch.acceleration])
     np.testing.assert_allclose(received, acceleration, atol=1e-4)
     assert [batch.seq for batch in batches] == list(range(len(batches)))
+
+
+def test_a_fresh_cell_starts_over_once() -> None:
+    supervisor = cell_supervisor(LaunchOptions(fresh=True), BusConfig())
+    planner = next(child for child in supervisor.services if child.name == "planner")
+    assert "--fresh" in planner.argv
+    assert planner.restart_argv is not None and "--fresh" not in planner.restart_argv
+    resumed = cell_supervisor(LaunchOptions(), BusConfig())
+    assert all(child.restart_argv is None for child in resumed.services)
 
 
 def test_compose_file_matches_the_registry() -> None:

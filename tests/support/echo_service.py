@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 
+from tandem.bus import Bus
 from tandem.messages import TOPICS, Gesture, NextAction, Suggestion
 from tandem.service import Health, Service, run_service
 
@@ -12,6 +14,17 @@ class EchoService(Service):
     """Republishes each gesture's label as a suggestion, counting what it saw."""
 
     name = "echo"
+    started_as = "first"
+
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--started-as", default="first", help="reported in the health")
+
+    @classmethod
+    def create(cls, bus: Bus, arguments: argparse.Namespace) -> EchoService:
+        service = cls(bus)
+        service.started_as = arguments.started_as
+        return service
 
     def setup(self) -> None:
         self.seen = 0
@@ -29,7 +42,7 @@ class EchoService(Service):
         )
 
     def health(self) -> Health:
-        return {"seen": float(self.seen)}
+        return {"seen": float(self.seen), "started_as": self.started_as}
 
 
 if __name__ == "__main__":
