@@ -19,7 +19,14 @@ from .evaluation import (
 from .gmr import ExpectedCurve, Mixture, fit_mixture, regress
 from .model import GestureModel, ModelSet
 from .modelfile import load_models, save_models
-from .preprocess import FEATURES, FilterSpec, GravitySplitter
+from .preprocess import (
+    FEATURES,
+    Calibration,
+    FilterSpec,
+    GravitySplitter,
+    OrientationCalibrator,
+    rest_rotation,
+)
 from .recogniser import Detection, Recogniser, Step
 from .resample import StreamResampler, resample
 from .synthetic import (
@@ -44,6 +51,7 @@ __all__ = [
     "DEFAULT_MODELS",
     "FEATURES",
     "UNKNOWN",
+    "Calibration",
     "DatasetError",
     "Detection",
     "EvaluationReport",
@@ -60,6 +68,7 @@ __all__ = [
     "ModelFileError",
     "ModelSet",
     "Motion",
+    "OrientationCalibrator",
     "Person",
     "PickUp",
     "PutDown",
@@ -84,6 +93,7 @@ __all__ = [
     "motion",
     "regress",
     "resample",
+    "rest_rotation",
     "save_models",
     "score",
     "stream_recording",

@@ -221,6 +221,14 @@ def format_evaluation(report: EvaluationReport) -> str:
             f"{label:>{width}}: precision {report.precision.get(label, 0.0):.3f}, "
             f"recall {report.recall.get(label, float('nan')):.3f}"
         )
+    if report.folds:
+        lines.append("")
+        lines.append("per held-out wearer")
+        for wearer, fold in report.folds.items():
+            lines.append(
+                f"{wearer:>{width}}: {fold['files']:.0f} files, accuracy {fold['accuracy']:.3f}, "
+                f"balanced accuracy {fold['balanced_accuracy']:.3f}"
+            )
     lines.append(
         f"accuracy {report.accuracy:.3f}, balanced accuracy {report.balanced_accuracy:.3f}, "
         f"step {report.step_ms_median:.3f} ms per sample (median)"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from collections import defaultdict
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -42,9 +42,9 @@ class FilePrediction(NamedTuple):
         path: The recording.
         wearer: Who performed it.
         label: The true gesture.
-        predicted: The label of the best event (lowest distance over threshold), or
-            :data:`UNKNOWN` when there was none.
-        confidence: That event's confidence (0 for unknown).
+        predicted: The label whose events cover the most time (ties: of the closest
+            event), or :data:`UNKNOWN` when there was none.
+        confidence: The confidence of that label's closest event (0 for unknown).
         events: Every event's label, in order.
     """
 
@@ -70,6 +70,9 @@ class EvaluationReport:
         accuracy: Files predicted right over all files.
         balanced_accuracy: Mean recall over the true labels.
         step_ms_median: Median recogniser cost per incoming sample [ms].
+        folds: Per held-out wearer of a cross-validation, the scores of that fold alone
+            (files, accuracy, balanced_accuracy over the labels the wearer performed,
+            step_ms_median); empty for a plain evaluation.
     """
 
     predictions: tuple[FilePrediction, ...]
@@ -80,6 +83,7 @@ class EvaluationReport:
     accuracy: float
     balanced_accuracy: float
     step_ms_median: float
+    folds: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The report as plain JSON-ready data."""
@@ -93,6 +97,7 @@ class EvaluationReport:
             "accuracy": self.accuracy,
             "balanced_accuracy": self.balanced_accuracy,
             "step_ms_median": self.step_ms_median,
+            "folds": self.folds,
         }
 
 
@@ -134,11 +139,14 @@ def evaluate(
 ) -> EvaluationReport:
     """Streams every example through a :class:`Recogniser` of ``models`` and scores it."""
     recogniser = Recogniser(models)
-    lead_s = models.history_length / models.rate_hz
+    window_s = models.history_length / models.rate_hz
     predictions = []
     costs: list[float] = []
     for count, example in enumerate(examples, start=1):
-        detections, batch_costs = stream_recording(recogniser, example.recording, lead_s)
+        recording = example.recording
+        duration_s = float(recording.stamps[-1] - recording.stamps[0])
+        lead_s = max(0.0, window_s - duration_s) / 2.0
+        detections, batch_costs = stream_recording(recogniser, recording, lead_s)
         costs.extend(batch_costs)
         predictions.append(_prediction(example, detections))
         if progress is not None:
@@ -161,6 +169,7 @@ def leave_one_wearer_out(
     labels = tuple(dict.fromkeys(example.label for example in examples))
     predictions: list[FilePrediction] = []
     costs = []
+    folds: dict[str, dict[str, float]] = {}
     for fold, wearer in enumerate(wearers, start=1):
         training: dict[str, list[Recording]] = defaultdict(list)
         for example in examples:
@@ -168,12 +177,20 @@ def leave_one_wearer_out(
                 training[example.label].append(example.recording)
         if all(len(training[label]) >= 2 for label in labels):
             models = train({label: training[label] for label in labels}, config)
-            report = evaluate(models, [e for e in examples if e.wearer == wearer])
+            tested = [e for e in examples if e.wearer == wearer]
+            report = evaluate(models, tested)
             predictions.extend(report.predictions)
             costs.append(report.step_ms_median)
+            folds[wearer] = {
+                "files": len(tested),
+                "accuracy": report.accuracy,
+                "balanced_accuracy": report.balanced_accuracy,
+                "step_ms_median": report.step_ms_median,
+            }
         if progress is not None:
             progress(fold, len(wearers), wearer)
-    return score(predictions, labels, float(np.median(costs)) if costs else 0.0)
+    report = score(predictions, labels, float(np.median(costs)) if costs else 0.0)
+    return replace(report, folds=folds)
 
 
 def score(
@@ -209,7 +226,16 @@ def score(
 
 
 def _prediction(example: Example, detections: Sequence[Detection]) -> FilePrediction:
-    best = min(detections, key=lambda detection: detection.score, default=None)
+    """The file's label: the one whose events cover the most time (a short model fires more
+    often over a long activity than a long one), ties to the closest event."""
+    cover: dict[str, float] = defaultdict(float)
+    for detection in detections:
+        cover[detection.label] += detection.t_end - detection.t_start
+    best = min(
+        detections,
+        key=lambda detection: (-cover[detection.label], detection.distance),
+        default=None,
+    )
     return FilePrediction(
         path=str(Path(example.path)),
         wearer=example.wearer,

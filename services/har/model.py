@@ -10,7 +10,7 @@ import numpy as np
 
 from .bank import WindowBank
 from .errors import HarError
-from .preprocess import FEATURES, FilterSpec
+from .preprocess import FEATURES, Calibration, FilterSpec
 
 __all__ = ["GestureModel", "ModelSet"]
 
@@ -124,12 +124,15 @@ class ModelSet:
         rate_hz: Sample rate of the models [Hz]; streams are resampled to it.
         filter: The gravity filter the features were computed with.
         metadata: Free-form provenance (training data, classes, date).
+        calibration: The orientation normalisation of each stream, or None (raw sensor
+            frame).
     """
 
     models: tuple[GestureModel, ...]
     rate_hz: float
     filter: FilterSpec = field(default_factory=FilterSpec)
     metadata: dict[str, str] = field(default_factory=dict)
+    calibration: Calibration | None = None
 
     def __post_init__(self) -> None:
         if not self.models:
@@ -140,6 +143,12 @@ class ModelSet:
             raise HarError(f"duplicate model labels: {', '.join(duplicates)}")
         if not math.isfinite(self.rate_hz) or not 1.0 <= self.rate_hz <= 10_000.0:
             raise HarError(f"rate_hz: must be in [1, 10000] Hz, got {self.rate_hz}")
+        if self.calibration is not None:
+            seconds, canonical = self.calibration
+            if not (math.isfinite(seconds) and 0.0 < seconds <= 60.0):
+                raise HarError(f"calibration: seconds must be in (0, 60], got {seconds}")
+            if len(canonical) != 3 or not abs(math.hypot(*canonical) - 1.0) < 1e-6:
+                raise HarError(f"calibration: canonical must be a unit 3-vector, got {canonical}")
         object.__setattr__(self, "models", tuple(self.models))
 
     @property

@@ -2,13 +2,15 @@
 
 It holds ``header``, a JSON document (UTF-8 bytes)::
 
-    {"format": "tandem-har-models", "version": 1, "rate_hz": 32.0,
+    {"format": "tandem-har-models", "version": 2, "rate_hz": 32.0,
      "filter": {"pass_hz": ..., "stop_hz": ..., "ripple_db": ..., "attenuation_db": ...},
+     "calibration": null or {"seconds": ..., "canonical": [x, y, z]},
      "models": [{"label": ..., "duration_s": ..., "threshold": ..., "scales": [...],
                  "components": [gravity, body]}, ...],
      "metadata": {...}}
 
-and, for the i-th model, ``mean_i`` (T, 6) and ``covariance_i`` (T, 6, 6), float64.
+and, for the i-th model, ``mean_i`` (T, 6) and ``covariance_i`` (T, 6, 6), float64. Version 2
+added ``calibration``; older files are refused with their version.
 """
 
 from __future__ import annotations
@@ -22,12 +24,12 @@ import numpy as np
 
 from .errors import HarError, ModelFileError
 from .model import GestureModel, ModelSet
-from .preprocess import FilterSpec
+from .preprocess import Calibration, FilterSpec
 
 __all__ = ["FORMAT", "VERSION", "load_models", "save_models"]
 
 FORMAT = "tandem-har-models"
-VERSION = 1
+VERSION = 2
 
 
 def save_models(path: str | Path, models: ModelSet) -> None:
@@ -37,6 +39,12 @@ def save_models(path: str | Path, models: ModelSet) -> None:
         "version": VERSION,
         "rate_hz": models.rate_hz,
         "filter": models.filter._asdict(),
+        "calibration": None
+        if models.calibration is None
+        else {
+            "seconds": models.calibration.seconds,
+            "canonical": list(models.calibration.canonical),
+        },
         "models": [
             {
                 "label": model.label,
@@ -110,6 +118,16 @@ def _model_set(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> ModelSe
     spec = header["filter"]
     if not isinstance(spec, dict) or set(spec) != set(FilterSpec._fields):
         raise ValueError(f"filter: expected the keys {', '.join(FilterSpec._fields)}")
+    calibration = header["calibration"]
+    if calibration is not None:
+        if not isinstance(calibration, dict) or set(calibration) != {"seconds", "canonical"}:
+            raise ValueError("calibration: expected null or the keys seconds, canonical")
+        canonical = calibration["canonical"]
+        if not isinstance(canonical, list) or len(canonical) != 3:
+            raise ValueError("calibration.canonical: expected 3 numbers")
+        calibration = Calibration(
+            float(calibration["seconds"]), tuple(float(value) for value in canonical)
+        )
     metadata = header.get("metadata", {})
     if not isinstance(metadata, dict):
         raise ValueError("metadata: must be a mapping")
@@ -118,6 +136,7 @@ def _model_set(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> ModelSe
         float(header["rate_hz"]),
         FilterSpec(**{name: float(value) for name, value in spec.items()}),
         {str(key): str(value) for key, value in metadata.items()},
+        calibration,
     )
 
 

@@ -13,7 +13,14 @@ from typing import NamedTuple
 import numpy as np
 from scipy import signal
 
-__all__ = ["FEATURES", "FilterSpec", "GravitySplitter"]
+__all__ = [
+    "FEATURES",
+    "Calibration",
+    "FilterSpec",
+    "GravitySplitter",
+    "OrientationCalibrator",
+    "rest_rotation",
+]
 
 FEATURES = ("gx", "gy", "gz", "bx", "by", "bz")
 """Feature columns: gravity (low-pass) and body (the rest) acceleration [m/s^2]."""
@@ -33,6 +40,86 @@ class FilterSpec(NamedTuple):
     stop_hz: float = 2.0
     ripple_db: float = 0.5
     attenuation_db: float = 40.0
+
+
+class Calibration(NamedTuple):
+    """Orientation normalisation of a stream: the mean acceleration over its first
+    ``seconds`` is taken as the wearer's gravity at rest, and every sample is turned by the
+    smallest rotation that takes that direction onto ``canonical`` (how the sensor sits on
+    the wrist and the posture at the start no longer matter, only the motion from there).
+
+    Attributes:
+        seconds: Length of the rest estimate at the start of a stream [s].
+        canonical: Unit direction rest gravity is turned onto (sensor frame; training
+            takes the mean rest direction of its recordings).
+    """
+
+    seconds: float
+    canonical: tuple[float, float, float]
+
+
+def rest_rotation(samples: np.ndarray, canonical: np.ndarray) -> np.ndarray:
+    """The smallest rotation R (3, 3) with R @ rest parallel to ``canonical`` (unit), rest
+    being the mean of ``samples`` (N, 3) [m/s^2]; the identity if that mean is zero."""
+    rest = samples.mean(axis=0)
+    norm = float(np.linalg.norm(rest))
+    if norm == 0.0:
+        return np.eye(3)
+    rest = rest / norm
+    axis = np.cross(rest, canonical)
+    cosine = float(rest @ canonical)
+    if cosine < -1.0 + 1e-9:  # opposite: half a turn about any perpendicular axis
+        other = np.eye(3)[np.argmin(np.abs(rest))]
+        axis = np.cross(rest, other)
+        axis /= np.linalg.norm(axis)
+        return 2.0 * np.outer(axis, axis) - np.eye(3)
+    cross = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + cross + cross @ cross / (1.0 + cosine)
+
+
+class OrientationCalibrator:
+    """Applies a :class:`Calibration` to a stream at ``rate_hz`` [Hz], batch by batch.
+
+    The first ``round(seconds * rate_hz)`` samples are held back until they are all in (or
+    the stream ends, :meth:`flush`); their mean sets the rotation, and from then on every
+    sample passes rotated. The output does not depend on how the stream is cut.
+    """
+
+    def __init__(self, rate_hz: float, calibration: Calibration) -> None:
+        canonical = np.asarray(calibration.canonical, dtype=float)
+        if not (calibration.seconds > 0.0 and abs(np.linalg.norm(canonical) - 1.0) < 1e-6):
+            raise ValueError(
+                f"calibration: need seconds > 0 and a unit canonical direction, got {calibration}"
+            )
+        self._count = max(1, round(calibration.seconds * rate_hz))
+        self._canonical = canonical
+        self.reset()
+
+    def reset(self) -> None:
+        """Forgets the stream and its rotation."""
+        self._rotation: np.ndarray | None = None
+        self._times = np.empty(0)
+        self._samples = np.empty((0, 3))
+
+    def push(self, times: np.ndarray, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Samples (N, 3) [m/s^2] at ``times`` (N,) [s] in; the rotated ones ready out."""
+        if self._rotation is not None:
+            return times, samples @ self._rotation.T
+        self._times = np.concatenate((self._times, times))
+        self._samples = np.concatenate((self._samples, samples))
+        if len(self._samples) < self._count:
+            return np.empty(0), np.empty((0, 3))
+        return self.flush()
+
+    def flush(self) -> tuple[np.ndarray, np.ndarray]:
+        """Releases the samples held back (the rotation set from them), at the end of a
+        stream shorter than the rest estimate."""
+        if self._rotation is not None or not len(self._samples):
+            return np.empty(0), np.empty((0, 3))
+        self._rotation = rest_rotation(self._samples[: self._count], self._canonical)
+        times, samples = self._times, self._samples @ self._rotation.T
+        self._times, self._samples = np.empty(0), np.empty((0, 3))
+        return times, samples
 
 
 class GravitySplitter:

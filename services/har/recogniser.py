@@ -10,7 +10,7 @@ import numpy as np
 from .bank import WindowBank
 from .errors import StreamError
 from .model import ModelSet
-from .preprocess import GravitySplitter
+from .preprocess import GravitySplitter, OrientationCalibrator
 from .resample import StreamResampler
 
 __all__ = ["Detection", "Recogniser", "Step"]
@@ -21,11 +21,12 @@ class Detection(NamedTuple):
 
     Attributes:
         label: Gesture label.
-        confidence: ``1 - exp(-margin)`` in [0, 1), where the margin is how far the best
-            model's score lies below both zero (its threshold) and the runner-up's score.
+        confidence: ``1 - exp(-margin)`` in [0, 1), where the margin is how far the
+            model's distance lies below both its threshold and the runner-up's distance.
         t_start: Start of the matching window [s, stream clock].
         t_end: End of the matching window [s, stream clock].
-        score: The best model's distance less its threshold (negative).
+        score: The model's distance less its threshold (negative).
+        distance: The model's distance (per-step negative log-likelihood, times 2).
     """
 
     label: str
@@ -33,6 +34,7 @@ class Detection(NamedTuple):
     t_start: float
     t_end: float
     score: float
+    distance: float
 
 
 class Step(NamedTuple):
@@ -51,15 +53,18 @@ class Step(NamedTuple):
 class Recogniser:
     """Compares the windows of a stream with every model and reports gestures.
 
-    Samples are resampled to the models' rate and preprocessed as in training. At every
-    step each model's score is its distance less its threshold; the best model under 0 is a
-    candidate. A candidate is reported once no better one came for ``hold_s``, and a window
-    overlapping a reported gesture by more than ``max_overlap`` of its length is not a new
-    gesture, so one performed gesture yields one event.
+    Samples are resampled to the models' rate and preprocessed as in training (with the
+    models' orientation calibration, the first seconds of a stream, which set it, are
+    compared once they are all in). At every
+    step the models whose distance is under their threshold are accepted, and the accepted
+    model of smallest distance (the most likely one) is a candidate. A candidate is reported
+    once no closer one came for ``hold_s``, and a window overlapping a reported gesture by
+    more than ``max_overlap`` of its length is not a new gesture, so one performed gesture
+    yields one event.
 
     Args:
         models: The gestures to recognise.
-        hold_s: How long a candidate must stay the best before it is reported [s].
+        hold_s: How long a candidate must stay the closest before it is reported [s].
         max_gap_s: A longer silence between samples restarts the stream [s].
         max_overlap: Fraction of a window that may overlap the previous event.
     """
@@ -88,11 +93,18 @@ class Recogniser:
         self._lengths = self._bank.lengths
         self._resampler = StreamResampler(models.rate_hz)
         self._splitter = GravitySplitter(models.rate_hz, models.filter)
+        self._calibrator = (
+            None
+            if models.calibration is None
+            else OrientationCalibrator(models.rate_hz, models.calibration)
+        )
         self.reset()
 
     def reset(self) -> None:
-        """Forgets the stream (and a candidate not reported yet)."""
+        """Forgets the stream (its calibration, and a candidate not reported yet)."""
         self._resampler.reset()
+        if self._calibrator is not None:
+            self._calibrator.reset()
         self._splitter.reset()
         self._history = np.empty((0, 6))
         self._candidate: Detection | None = None
@@ -112,17 +124,25 @@ class Recogniser:
             detections.extend(self.finish())
             self.reset()
         times, samples = self._resampler.push(stamps, acceleration)
+        if self._calibrator is not None:
+            times, samples = self._calibrator.push(times, samples)
         if len(times):
             detections.extend(self._advance(times, self._splitter.push(samples)))
         return Step(tuple(detections), gap_s)
 
     def finish(self) -> tuple[Detection, ...]:
-        """Reports the candidate still held back (at the end of a stream)."""
+        """Compares the samples still held back for the calibration and reports the
+        candidate still held back (at the end of a stream)."""
+        detections = []
+        if self._calibrator is not None:
+            times, samples = self._calibrator.flush()
+            if len(times):
+                detections.extend(self._advance(times, self._splitter.push(samples)))
         candidate, self._candidate = self._candidate, None
-        if candidate is None:
-            return ()
-        self._last_end = candidate.t_end
-        return (candidate,)
+        if candidate is not None:
+            self._last_end = candidate.t_end
+            detections.append(candidate)
+        return tuple(detections)
 
     def _advance(self, times: np.ndarray, features: np.ndarray) -> list[Detection]:
         count = len(features)
@@ -130,27 +150,39 @@ class Recogniser:
         self._history = history[-self._history_length :]
         period = 1.0 / self.models.rate_hz
         scaled = self._bank.distances(history, count)  # (count, models, scales)
-        best = scaled.argmin(axis=2)
-        scores = np.take_along_axis(scaled, best[:, :, None], axis=2)[:, :, 0] - self._thresholds
-        windows = self._lengths[np.arange(len(self._thresholds)) * scaled.shape[2] + best]
+        scale = scaled.argmin(axis=2)
+        distances = np.take_along_axis(scaled, scale[:, :, None], axis=2)[:, :, 0]
+        scores = distances - self._thresholds
+        windows = self._lengths[np.arange(len(self._thresholds)) * scaled.shape[2] + scale]
         self.last_scores = dict(zip(self.models.labels, scores[-1].tolist(), strict=True))
+        accepted = np.where(scores < 0.0, distances, np.inf)
+        bests = accepted.argmin(axis=1).tolist()
+        closest = accepted.min(axis=1).tolist()
         detections = []
         for row in range(count):
-            order = np.argsort(scores[row])
-            best = order[0]
-            best_score = float(scores[row, best])
+            best, distance = bests[row], closest[row]
             t_end = float(times[row])
-            if best_score < 0.0:
+            if distance < math.inf:
                 duration = (windows[row, best] - 1) * period
                 t_start = t_end - duration
                 fresh = t_start >= self._last_end - self.max_overlap * duration
-                if fresh and (self._candidate is None or best_score < self._candidate.score):
-                    second = float(scores[row, order[1]]) if len(order) > 1 else 0.0
-                    confidence = 1.0 - math.exp(best_score - min(0.0, second))
-                    label = self.models.models[best].label
-                    self._candidate = Detection(label, confidence, t_start, t_end, best_score)
+                if fresh and (self._candidate is None or distance < self._candidate.distance):
+                    others = distances[row].copy()
+                    others[best] = math.inf
+                    second = float(others.min())
+                    margin = max(0.0, min(-float(scores[row, best]), second - distance))
+                    self._candidate = Detection(
+                        self.models.models[best].label,
+                        1.0 - math.exp(-margin),
+                        t_start,
+                        t_end,
+                        float(scores[row, best]),
+                        distance,
+                    )
             if self._candidate is not None and t_end - self._candidate.t_end >= self.hold_s:
-                detections.extend(self.finish())
+                detections.append(self._candidate)
+                self._last_end = self._candidate.t_end
+                self._candidate = None
         return detections
 
     def _checked(

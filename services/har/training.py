@@ -20,7 +20,7 @@ from tandem.recordings import Recording
 from .errors import TrainingError
 from .gmr import fit_mixture, regress
 from .model import GestureModel, ModelSet
-from .preprocess import FilterSpec, GravitySplitter
+from .preprocess import Calibration, FilterSpec, GravitySplitter, OrientationCalibrator
 from .resample import resample
 
 __all__ = ["TrainingConfig", "features_of", "train", "train_gesture"]
@@ -35,6 +35,8 @@ class TrainingConfig:
     Attributes:
         rate_hz: Model sample rate [Hz]; recordings are resampled to it.
         filter: Gravity filter.
+        calibration_s: Rest estimate at the start of each stream for the orientation
+            normalisation (:class:`~tandem.har.preprocess.Calibration`) [s]; 0: none.
         max_components: Largest mixture tried (the Bayesian information criterion picks).
         steps: Time steps of an expected curve (windows are resampled to them).
         duration_fraction: Model duration as a fraction of the median recording duration.
@@ -55,6 +57,7 @@ class TrainingConfig:
 
     rate_hz: float = 32.0
     filter: FilterSpec = field(default_factory=FilterSpec)
+    calibration_s: float = 1.0
     max_components: int = 4
     steps: int = 32
     duration_fraction: float = 0.7
@@ -65,14 +68,15 @@ class TrainingConfig:
     max_points: int = 3000
     variance_floor: float = 0.05
     body_variance_floor: float = 0.05
-    threshold_quantile: float = 0.95
-    threshold_margin: float = 1.0
+    threshold_quantile: float = 1.0
+    threshold_margin: float = 4.0
     negative_margin: float = 0.5
     seed: int = 0
 
     def __post_init__(self) -> None:
         checks = {
             "rate_hz": 1.0 <= self.rate_hz <= 10_000.0,
+            "calibration_s": 0.0 <= self.calibration_s <= 60.0,
             "max_components": self.max_components >= 1,
             "steps": 4 <= self.steps <= 1024,
             "duration_fraction": 0.0 < self.duration_fraction <= 1.0,
@@ -94,11 +98,22 @@ class TrainingConfig:
             )
 
 
-def features_of(recording: Recording, rate_hz: float, spec: FilterSpec) -> np.ndarray:
+def features_of(
+    recording: Recording,
+    rate_hz: float,
+    spec: FilterSpec,
+    calibration: Calibration | None = None,
+) -> np.ndarray:
     """Features (N, 6) [m/s^2] of a recording at ``rate_hz`` [Hz], exactly as the online
-    recogniser computes them. When the metadata give the gesture's span (``t_start`` and
-    ``t_end`` [s]), the whole recording runs through the filters and only the span is kept."""
+    recogniser computes them (orientation normalised by ``calibration`` if given). When the
+    metadata give the gesture's span (``t_start`` and ``t_end`` [s]), the whole recording
+    runs through the filters and only the span is kept."""
     times, acceleration = resample(recording.stamps, recording.acceleration, rate_hz)
+    if calibration is not None:
+        calibrator = OrientationCalibrator(rate_hz, calibration)
+        acceleration = np.concatenate(
+            (calibrator.push(times, acceleration)[1], calibrator.flush()[1])
+        )
     features = GravitySplitter(rate_hz, spec).push(acceleration)
     span = _span(recording)
     if span is None:
@@ -141,16 +156,41 @@ def train(
     config = config or TrainingConfig()
     if not recordings:
         raise TrainingError("no gesture to train")
-    negative_features = [features_of(r, config.rate_hz, config.filter) for r in negatives]
+    calibration = _calibration([r for group in recordings.values() for r in group], config)
+
+    def featured(recording: Recording) -> np.ndarray:
+        return features_of(recording, config.rate_hz, config.filter, calibration)
+
+    negative_features = [featured(recording) for recording in negatives]
     models = []
     for done, (label, group) in enumerate(recordings.items(), start=1):
-        features = [features_of(recording, config.rate_hz, config.filter) for recording in group]
+        features = [featured(recording) for recording in group]
         models.append(train_gesture(label, features, config, negative_features))
         if progress is not None:
             progress(done, len(recordings), label)
     info = {"classes": ",".join(recordings), **(metadata or {})}
     info["examples"] = ",".join(f"{label}:{len(group)}" for label, group in recordings.items())
-    return ModelSet(tuple(models), config.rate_hz, config.filter, info)
+    return ModelSet(tuple(models), config.rate_hz, config.filter, info, calibration)
+
+
+def _calibration(recordings: Sequence[Recording], config: TrainingConfig) -> Calibration | None:
+    """The normalisation of ``config`` onto the mean rest direction of ``recordings``."""
+    if config.calibration_s == 0.0:
+        return None
+    count = max(1, round(config.calibration_s * config.rate_hz))
+    directions = []
+    for recording in recordings:
+        rest = resample(recording.stamps, recording.acceleration, config.rate_hz)[1][:count]
+        rest = rest.mean(axis=0)
+        if np.linalg.norm(rest) > 0.0:
+            directions.append(rest / np.linalg.norm(rest))
+    mean = np.mean(directions, axis=0) if directions else np.zeros(3)
+    if np.linalg.norm(mean) < 1e-6:
+        raise TrainingError("calibration: the recordings' rest directions cancel out")
+    canonical = mean / np.linalg.norm(mean)
+    return Calibration(
+        config.calibration_s, (float(canonical[0]), float(canonical[1]), float(canonical[2]))
+    )
 
 
 def train_gesture(

@@ -21,7 +21,7 @@ from tandem.har import (
     stream_recording,
     train,
 )
-from tandem.har.bench import match_events
+from tandem.har.bench import WHARF_CLASSES, match_events
 from tandem.har.defaults import CONTEXT_S, TRAINING_SEEDS
 
 pytestmark = pytest.mark.slow
@@ -59,15 +59,18 @@ def test_continuous_streams_give_one_event_per_gesture(shipped: ModelSet) -> Non
     assert missed <= 2, f"{missed} of {gestures} missed"
 
 
-def test_wharf_unseen_volunteer_is_recognised_above_chance(wharf: Path) -> None:
-    classes = ["Climb_stairs", "Drink_glass", "Pour_water", "Sitdown_chair"]
-    examples = load_dataset(wharf, classes)
+def test_wharf_unseen_volunteers_are_recognised(wharf: Path) -> None:
+    """The 7 modelled classes, trained without volunteers m2 and m3, tested on their trials
+    only (the leave-one-volunteer-out protocol, reduced to one fold of two volunteers)."""
+    examples = load_dataset(wharf, WHARF_CLASSES)
+    unseen = {"m2", "m3"}
     training = defaultdict(list)
     for example in examples:
-        if example.wearer != "m1":
+        if example.wearer not in unseen:
             training[example.label].append(example.recording)
-    models = train(training, TrainingConfig(max_components=3))
-    tested = [example for example in examples if example.wearer == "m1"]
+    models = train(training, TrainingConfig())
+    tested = [example for example in examples if example.wearer in unseen]
     report = evaluate(models, tested)
-    assert len(tested) >= 30
-    assert report.balanced_accuracy > 0.4, report.confusion  # chance: 0.25
+    assert len(tested) == 85
+    # measured 0.56 (docs/har.md); chance is 1/7
+    assert report.balanced_accuracy >= 0.4, report.confusion

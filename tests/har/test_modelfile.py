@@ -18,6 +18,8 @@ def test_round_trip_keeps_everything(small_models: ModelSet, tmp_path: Path) -> 
     assert loaded.labels == small_models.labels
     assert loaded.rate_hz == small_models.rate_hz and loaded.filter == small_models.filter
     assert loaded.metadata == small_models.metadata
+    assert small_models.calibration is not None
+    assert loaded.calibration == small_models.calibration
     for before, after in zip(small_models.models, loaded.models, strict=True):
         np.testing.assert_array_equal(before.mean, after.mean)
         np.testing.assert_array_equal(before.covariance, after.covariance)
@@ -80,7 +82,14 @@ def test_pickled_arrays_are_never_loaded(saved, tmp_path: Path) -> None:
     ("edit", "message"),
     [
         (lambda h: h.update(format="other"), "not a Tandem HAR model file"),
-        (lambda h: h.update(version=99), "version 99; this Tandem reads version 1"),
+        (lambda h: h.update(version=99), "version 99; this Tandem reads version 2"),
+        (lambda h: h.update(version=1), "version 1; this Tandem reads version 2"),
+        (lambda h: h.pop("calibration"), "header: calibration is missing"),
+        (lambda h: h.update(calibration={"seconds": 1.0}), "calibration: expected null or"),
+        (
+            lambda h: h.update(calibration={"seconds": 1.0, "canonical": [0.0, 0.0, 2.0]}),
+            "canonical must be a unit 3-vector",
+        ),
         (lambda h: h.pop("rate_hz"), "header: rate_hz is missing"),
         (lambda h: h["models"][0].pop("threshold"), r"models\[0\]: threshold is missing"),
         (lambda h: h["models"][1].update(label=7), r"models\[1\].label: wrong type int"),

@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tandem.har import FilterSpec, GravitySplitter, StreamResampler, resample
+from tandem.har import (
+    Calibration,
+    FilterSpec,
+    GravitySplitter,
+    OrientationCalibrator,
+    StreamResampler,
+    resample,
+    rest_rotation,
+)
 
 
 def test_batches_give_the_same_features_as_one_push() -> None:
@@ -64,3 +72,44 @@ def test_resampler_refuses_a_bad_rate() -> None:
         StreamResampler(0.0)
     with pytest.raises(ValueError, match="rate_hz"):
         StreamResampler(float("nan"))
+
+
+def rotation_about(axis: tuple[float, float, float], angle: float) -> np.ndarray:
+    axis_ = np.asarray(axis) / np.linalg.norm(axis)
+    cross = np.array([[0, -axis_[2], axis_[1]], [axis_[2], 0, -axis_[0]], [-axis_[1], axis_[0], 0]])
+    return np.eye(3) + np.sin(angle) * cross + (1 - np.cos(angle)) * cross @ cross
+
+
+@pytest.mark.parametrize("rest", [(8.8, -2.7, -5.1), (0.0, 3.0, 9.0), (0.0, 0.0, -9.8)])
+def test_rest_rotation_turns_rest_gravity_onto_the_canonical_direction(rest) -> None:
+    canonical = np.array([0.0, 0.3, 0.9]) / np.linalg.norm([0.0, 0.3, 0.9])
+    samples = np.array(rest) + np.random.default_rng(3).normal(0.0, 0.1, (40, 3))
+    rotation = rest_rotation(samples, canonical)
+    np.testing.assert_allclose(rotation @ rotation.T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(rotation) == pytest.approx(1.0)
+    turned = rotation @ samples.mean(axis=0)
+    np.testing.assert_allclose(turned / np.linalg.norm(turned), canonical, atol=1e-12)
+    np.testing.assert_allclose(rest_rotation(samples[:1] * 0.0, canonical), np.eye(3))
+
+
+def test_calibrator_holds_the_rest_back_and_does_not_depend_on_batching() -> None:
+    rng = np.random.default_rng(4)
+    turn = rotation_about((1.0, 0.2, 0.0), 2.0)
+    acceleration = (rng.normal(0.0, 0.3, (200, 3)) + np.array([0.0, 0.0, 9.8])) @ turn.T
+    times = np.arange(200) / 32.0
+    calibration = Calibration(1.0, (0.0, 0.0, 1.0))
+    whole = OrientationCalibrator(32.0, calibration).push(times, acceleration)
+    assert len(whole[0]) == 200
+    assert abs(whole[1][:32].mean(axis=0) @ (0.0, 0.0, 1.0)) > 9.7  # rest onto z
+    calibrator = OrientationCalibrator(32.0, calibration)
+    assert len(calibrator.push(times[:31], acceleration[:31])[0]) == 0  # held back
+    parts = [calibrator.push(times[31:40], acceleration[31:40])]
+    parts.append(calibrator.push(times[40:], acceleration[40:]))
+    np.testing.assert_allclose(np.concatenate([p[0] for p in parts]), times)
+    np.testing.assert_allclose(np.vstack([p[1] for p in parts]), whole[1], atol=1e-12)
+    short = OrientationCalibrator(32.0, calibration)
+    assert len(short.push(times[:10], acceleration[:10])[0]) == 0
+    released = short.flush()  # a stream shorter than the rest estimate
+    assert len(released[0]) == 10 and len(short.flush()[0]) == 0
+    with pytest.raises(ValueError, match="unit canonical"):
+        OrientationCalibrator(32.0, Calibration(1.0, (0.0, 0.0, 2.0)))

@@ -7,14 +7,17 @@ import pytest
 
 from tandem.har import (
     ASSEMBLY_GESTURES,
+    GestureModel,
     ModelSet,
     Recogniser,
     StreamError,
     generate_idle,
     generate_stream,
+    rest_rotation,
     stream_recording,
 )
 from tandem.har.bench import match_events
+from tandem.recordings import Recording
 
 
 def push_all(recogniser: Recogniser, stamps, acceleration, batch: int):
@@ -112,3 +115,36 @@ def test_bad_options_are_refused(shipped: ModelSet) -> None:
         Recogniser(shipped, hold_s=-1.0)
     with pytest.raises(ValueError, match="max_overlap"):
         Recogniser(shipped, max_overlap=2.0)
+
+
+def test_the_closest_accepted_model_wins_not_the_lowest_score() -> None:
+    def gesture(label: str, offset: float, threshold: float) -> GestureModel:
+        mean = np.tile((offset, 0.0, 9.8, 0.0, 0.0, 0.0), (10, 1))
+        return GestureModel(label, 1.0, mean, np.tile(np.eye(6), (10, 1, 1)), threshold)
+
+    # a still wrist: "near" is at distance 0.09 (score -0.91), "far" at 1 (score -99)
+    models = ModelSet((gesture("near", 0.3, 1.0), gesture("far", 1.0, 100.0)), 20.0)
+    stamps = np.arange(100) / 20.0
+    events, _ = stream_recording(
+        Recogniser(models), Recording(stamps, np.tile((0, 0, 9.8), (100, 1)))
+    )
+    assert events and {event.label for event in events} == {"near"}
+    assert events[0].distance == pytest.approx(0.09)
+    assert events[0].score == pytest.approx(-0.91)
+    assert events[0].confidence == pytest.approx(1.0 - np.exp(-0.91))
+
+
+def test_calibration_undoes_how_the_sensor_sits(small_models: ModelSet) -> None:
+    """Models with orientation calibration recognise a sensor turned by 100 degrees (the
+    smallest turn away from the training rest direction), whatever the batching."""
+    assert small_models.calibration is not None
+    recording, _ = generate_stream(["screwing", "pick_up"], 50.0, 5006, edges=True)
+    canonical = np.array(small_models.calibration.canonical)
+    side = np.cross(canonical, (1.0, 0.0, 0.0))
+    away = np.cos(1.75) * canonical + np.sin(1.75) * side / np.linalg.norm(side)
+    turn = rest_rotation(canonical[None], away)  # canonical onto a direction 100 degrees away
+    acceleration = recording.acceleration @ turn.T
+    one = push_all(Recogniser(small_models), recording.stamps, acceleration, 1)
+    many = push_all(Recogniser(small_models), recording.stamps, acceleration, 23)
+    assert [e.label for e in one] == ["screwing", "pick_up"], one
+    assert one == many

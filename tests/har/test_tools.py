@@ -16,12 +16,15 @@ from tandem.bus import Bus
 from tandem.har import (
     UNKNOWN,
     DatasetError,
+    Detection,
+    Example,
     FilePrediction,
     load_dataset,
     load_models,
     score,
 )
 from tandem.har.cli import register
+from tandem.har.evaluation import _prediction
 from tandem.har.record import record
 from tandem.messages import TOPICS, ImuBatch
 from tandem.recordings import Recording, read_recording, write_native
@@ -132,3 +135,27 @@ def test_record_writes_what_the_wearable_sent(router: Router, tmp_path: Path) ->
     assert recording.metadata["wearer"] == "dana" and recording.metadata["rate_hz"] == "50"
     np.testing.assert_allclose(recording.stamps, 0.02 * np.arange(30), atol=1e-6)
     np.testing.assert_allclose(recording.acceleration, rows, atol=1e-4)
+
+
+def test_a_file_is_predicted_by_the_label_its_events_cover_longest() -> None:
+    def event(label: str, distance: float, duration: float = 1.0) -> Detection:
+        return Detection(label, 0.5, 0.0, duration, distance - 10.0, distance)
+
+    example = Example("walk", "w", Path("f"), Recording(np.arange(3) / 10.0, np.ones((3, 3))))
+    events = [event("climb", 1.0), event("walk", 3.0), event("walk", 2.0), event("sit", 2.5)]
+    assert _prediction(example, events).predicted == "walk"
+    long = [event("sit", 1.0, 2.0), event("sit", 1.0, 2.0), event("walk", 3.0, 8.0)]
+    assert _prediction(example, long).predicted == "walk"  # 8 s of walk, 4 s of sit
+    tie = [event("climb", 3.0), event("walk", 2.0), event("climb", 4.0), event("walk", 5.0)]
+    assert _prediction(example, tie).predicted == "walk"  # the closest event breaks ties
+    assert _prediction(example, []).predicted == UNKNOWN
+
+
+@pytest.mark.slow
+def test_crossval_reports_every_held_out_wearer(data: Path, capsys) -> None:
+    assert run("har", "crossval", str(data), "--json") == 0
+    report = json.loads(capsys.readouterr().out)
+    assert sorted(report["folds"]) == [f"synthetic-{seed}" for seed in range(6)]
+    assert all(fold["files"] == 3 for fold in report["folds"].values())
+    assert sum(map(sum, report["confusion"])) == 18
+    assert report["balanced_accuracy"] >= 0.6  # five people to train on
