@@ -542,7 +542,7 @@ def test_a_step_withdrawn_for_an_unavailable_robot_uses_no_retry() -> None:
     event = Event(step.agent, step.action, step.hyperarc)
     for _ in range(5):
         assert planner.start(step).result == "started"
-        outcome = planner.withdraw(event, "joint state stale (90 ms old; limit 80 ms)")
+        outcome = planner.withdraw(event, "joint state stale (60 ms old; limit 50 ms)")
         assert outcome.result == "retried" and "no retry used" in outcome.reason
         assert planner.state().next[0] == step and planner.state().in_flight == ()
     planner.start(step)

@@ -2,7 +2,7 @@
 
 Zenoh callbacks only store: the newest joint state and object poses (with their wall-clock
 arrival time) and the incoming commands. A control thread wakes every ``--period`` on an
-absolute schedule, checks that the joint state is fresh (at most 80 ms old), runs the
+absolute schedule, checks that the joint state is fresh (at most 50 ms old), runs the
 :class:`~tandem.controller.commander.Commander` and the cascade, and publishes the joint
 velocity command stamped with the state it was computed from. A stale state makes it
 command zero velocity and fail the running actions; commands that arrive meanwhile wait for
@@ -48,7 +48,7 @@ __all__ = ["STALE_AFTER_S", "STALE_WAIT_S", "ControllerService"]
 
 log = logging.getLogger("tandem.controller")
 
-STALE_AFTER_S = 0.080
+STALE_AFTER_S = 0.050
 """Joint state older than this [s, wall since arrival] is stale: the controller stops."""
 OBJECTS_STALE_AFTER_S = 0.5
 """An object list stream is new after this long without one [s, wall] (30 Hz nominal)."""
