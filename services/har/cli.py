@@ -74,6 +74,13 @@ def _data_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--classes", help="comma-separated gestures (default: every folder)")
     parser.add_argument("--rate", type=float, default=32.0, help="model sample rate [Hz]")
     parser.add_argument("--seed", type=int, default=0, help="seed of EM and subsets")
+    parser.add_argument(
+        "--calibration",
+        type=float,
+        default=TrainingConfig.calibration_s,
+        help="rest estimate at the start of each stream for the orientation normalisation "
+        "[s]; 0: none (default: %(default)s)",
+    )
 
 
 def _classes(arguments: argparse.Namespace) -> list[str] | None:
@@ -102,7 +109,9 @@ def _train(arguments: argparse.Namespace) -> int:
         groups = defaultdict(list)
         for example in examples:
             groups[example.label].append(example.recording)
-        config = TrainingConfig(rate_hz=arguments.rate, seed=arguments.seed)
+        config = TrainingConfig(
+            rate_hz=arguments.rate, seed=arguments.seed, calibration_s=arguments.calibration
+        )
         models = train(
             groups, config, ProgressBar("training"), {"source": str(Path(arguments.data))}
         )
@@ -136,7 +145,9 @@ def _evaluate(arguments: argparse.Namespace) -> int:
 def _crossval(arguments: argparse.Namespace) -> int:
     try:
         examples = load_dataset(arguments.data, _classes(arguments), ProgressBar("reading"))
-        config = TrainingConfig(rate_hz=arguments.rate, seed=arguments.seed)
+        config = TrainingConfig(
+            rate_hz=arguments.rate, seed=arguments.seed, calibration_s=arguments.calibration
+        )
         report = leave_one_wearer_out(examples, config, ProgressBar("folds"))
     except HarError as error:
         print(f"tandem har crossval: {error}", file=sys.stderr)

@@ -42,7 +42,6 @@ ASSEMBLY_CONFIG = TrainingConfig(
     rate_hz=32.0,
     # gestures of 2-4 s: a gravity filter of 0.25 Hz would blur the order of their rotations
     filter=FilterSpec(pass_hz=1.0, stop_hz=4.0),
-    calibration_s=0.0,  # the generator's sensor sits within 6 degrees; a stream may open moving
     duration_fraction=1.0,  # the recordings give the gesture's span
     min_duration_s=0.5,
     variance_floor=0.2,

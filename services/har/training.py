@@ -36,7 +36,8 @@ class TrainingConfig:
         rate_hz: Model sample rate [Hz]; recordings are resampled to it.
         filter: Gravity filter.
         calibration_s: Rest estimate at the start of each stream for the orientation
-            normalisation (:class:`~tandem.har.preprocess.Calibration`) [s]; 0: none.
+            normalisation (:class:`~tandem.har.preprocess.Calibration`) [s]; 0 (default):
+            none (on WHARF it did not raise the balanced accuracy, docs/har.md).
         max_components: Largest mixture tried (the Bayesian information criterion picks).
         steps: Time steps of an expected curve (windows are resampled to them).
         duration_fraction: Model duration as a fraction of the median recording duration.
@@ -57,7 +58,7 @@ class TrainingConfig:
 
     rate_hz: float = 32.0
     filter: FilterSpec = field(default_factory=FilterSpec)
-    calibration_s: float = 1.0
+    calibration_s: float = 0.0
     max_components: int = 4
     steps: int = 32
     duration_fraction: float = 0.7
@@ -173,18 +174,24 @@ def train(
     return ModelSet(tuple(models), config.rate_hz, config.filter, info, calibration)
 
 
+def _rest_directions(recordings: Sequence[Recording], config: TrainingConfig) -> np.ndarray:
+    """Unit direction (N, 3) of the mean acceleration over the first ``calibration_s`` of
+    each recording, in the sensor frame (zero if that mean is)."""
+    count = max(1, round(config.calibration_s * config.rate_hz))
+    directions = np.zeros((len(recordings), 3))
+    for index, recording in enumerate(recordings):
+        rest = resample(recording.stamps, recording.acceleration, config.rate_hz)[1][:count]
+        norm = np.linalg.norm(rest.mean(axis=0))
+        if norm > 0.0:
+            directions[index] = rest.mean(axis=0) / norm
+    return directions
+
+
 def _calibration(recordings: Sequence[Recording], config: TrainingConfig) -> Calibration | None:
     """The normalisation of ``config`` onto the mean rest direction of ``recordings``."""
     if config.calibration_s == 0.0:
         return None
-    count = max(1, round(config.calibration_s * config.rate_hz))
-    directions = []
-    for recording in recordings:
-        rest = resample(recording.stamps, recording.acceleration, config.rate_hz)[1][:count]
-        rest = rest.mean(axis=0)
-        if np.linalg.norm(rest) > 0.0:
-            directions.append(rest / np.linalg.norm(rest))
-    mean = np.mean(directions, axis=0) if directions else np.zeros(3)
+    mean = _rest_directions(recordings, config).mean(axis=0)
     if np.linalg.norm(mean) < 1e-6:
         raise TrainingError("calibration: the recordings' rest directions cancel out")
     canonical = mean / np.linalg.norm(mean)

@@ -20,12 +20,14 @@ def shipped() -> ModelSet:
 
 @pytest.fixture(scope="session")
 def small_models() -> ModelSet:
-    """Models trained in a second on a few generated recordings."""
+    """Models trained in a second on a few generated recordings (with 1-2 s of idle motion
+    first, so with orientation calibration)."""
     recordings = {
         label: [generate(label, 50.0, seed, context_s=(1.0, 2.0)) for seed in range(8)]
         for label in ASSEMBLY_GESTURES
     }
-    return train(recordings, TrainingConfig(duration_fraction=1.0, min_duration_s=0.5))
+    config = TrainingConfig(duration_fraction=1.0, min_duration_s=0.5, calibration_s=1.0)
+    return train(recordings, config)
 
 
 @pytest.fixture
