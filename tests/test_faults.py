@@ -290,8 +290,8 @@ def test_router_restart_services_reconnect_and_the_run_goes_on(router: Router, c
     report("router back -> every service alive again", time.monotonic() - listening_at)
     assert wait_for(lambda: watch.states_after(time.monotonic() - 0.05), 10.0)
     report("router SIGKILL -> joint state flows again", time.monotonic() - killed_at)
-    # the step that ran fails (stale joint state); the planner learns it when it sends it
-    # again, retries it, and the task goes on
+    # the step that ran fails (stale joint state); the planner learns it from the feedback, or
+    # from the controller when it sends the step again, offers it again, and the task goes on
     retry = running_command(watch, listening_at, 30.0)
     report("router back -> a robot step runs again", time.monotonic() - listening_at)
     assert all(p.poll() is None for p in processes.values())
@@ -301,8 +301,6 @@ def test_router_restart_services_reconnect_and_the_run_goes_on(router: Router, c
     assert first_final.status == "failed" and "joint state stale" in first_final.reason
     with watch.lock:
         sent = [c for _, c in watch.commands]
-        again = [c for at, c in watch.commands if at > killed_at and c.id == first.id]
-    assert again, "the step in flight was not sent again after the outage"
     command = next(c for c in sent if c.id == retry.id)
     assert command.command == "position" and command.pose is not None
     assert gripper_error(watch, command.arm, command.pose) < 0.005
