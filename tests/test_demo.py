@@ -3,43 +3,11 @@ real processes, through ``tandem demo``."""
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
 from pathlib import Path
 
 import pytest
 
-from support.router import free_port
-from tandem.launcher import tandem_command
-
-
-def run_demo(tmp_path: Path, *arguments: str, timeout_s: float = 400.0) -> tuple[int, dict, str]:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    env = dict(
-        os.environ,
-        TANDEM_CONNECT=endpoint,
-        TANDEM_LISTEN=endpoint,
-        TANDEM_PREFIX=f"demo{os.getpid()}",
-        TANDEM_STATE_DIR=str(tmp_path / "state"),
-        MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"),
-    )
-    result = subprocess.run(
-        [
-            *tandem_command("demo", "--headless", "--json"),
-            "--log",
-            str(tmp_path / "cell.log"),
-            *arguments,
-        ],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=timeout_s,
-    )
-    summary = json.loads(result.stdout) if result.stdout.strip().startswith("{") else {}
-    cell_log = tmp_path / "cell.log"
-    log = result.stderr + (cell_log.read_text() if cell_log.exists() else "")
-    return result.returncode, summary, log
+from support.demo import run_demo
 
 
 @pytest.mark.slow

@@ -3,18 +3,15 @@
 from __future__ import annotations
 
 import signal
-import subprocess
 import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
 import zenoh
 
 from support.fuzz import bad_payloads
-from support.router import ROOT, Router, wait_for
+from support.router import ROOT, Router, running_service, wait_for
 from tandem.bus import Bus
 from tandem.messages import (
     TOPICS,
@@ -99,23 +96,15 @@ class Cell:
         raise AssertionError(f"not solved after {limit} steps: {self.state()}")
 
 
-@contextmanager
-def running_planner(router: Router, journal: Path, *extra: str) -> Iterator[subprocess.Popen]:
-    """A planner process, alive on the bus; stopped on the way out, where it must exit cleanly
-    (unless the test killed it)."""
-    process = router.spawn(
-        "-m", "tandem", "run", "planner", "--task", str(TASK), "--journal", str(journal), *extra
+def running_planner(router: Router, journal: Path, *extra: str):
+    """A planner process, alive on the bus; it must exit cleanly when stopped."""
+    return running_service(
+        router,
+        "planner",
+        *("-m", "tandem", "run", "planner", "--task", str(TASK), "--journal", str(journal)),
+        *extra,
+        clean_exit=True,
     )
-    try:
-        with Bus("probe", router.config) as bus:
-            if not wait_for(lambda: "planner" in bus.alive(0.5), 20.0):
-                process.kill()
-                raise AssertionError(process.communicate()[1])
-        yield process
-    finally:
-        if process.poll() is None:
-            process.terminate()
-            assert process.wait(timeout=10) == 0
 
 
 @pytest.fixture

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import ast
-import json
 import os
 import stat
 import subprocess
@@ -19,6 +18,7 @@ import pytest
 import yaml
 from cryptography import x509
 
+from support.demo import run_demo
 from support.router import ROOT, free_port, wait_for, wait_port
 from tandem.acl import PRINCIPALS, access_control, find_principal
 from tandem.bus import Bus, BusError
@@ -26,7 +26,7 @@ from tandem.certs import make_secrets
 from tandem.cli import main
 from tandem.compose import compose_document
 from tandem.config import BusConfig, ConfigError
-from tandem.launcher import die_with_parent, tandem_command
+from tandem.launcher import die_with_parent
 from tandem.messages import TOPICS, Gesture, ImuBatch, JointCommand, JointState, RobotCommand
 from tandem.security import Secrets, SecureCell, secure_cell
 
@@ -419,28 +419,12 @@ def test_mutual_tls_knows_principals_by_their_certificates(secrets: Secrets) -> 
 
 @pytest.mark.slow
 def test_the_demo_completes_in_a_secure_cell(tmp_path: Path) -> None:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    env = dict(
-        os.environ,
-        TANDEM_CONNECT=endpoint,
-        TANDEM_LISTEN=endpoint,
-        TANDEM_PREFIX=f"securedemo{os.getpid()}",
-        TANDEM_STATE_DIR=str(tmp_path / "state"),
+    code, summary, log = run_demo(
+        tmp_path,
+        *("--backend", "kinematic", "--secure", "--secrets", str(tmp_path / "secrets")),
+        timeout_s=300,
     )
-    arguments = ("--headless", "--json", "--backend", "kinematic", "--secure")
-    result = subprocess.run(
-        [
-            *tandem_command("demo", *arguments),
-            *("--secrets", str(tmp_path / "secrets"), "--log", str(tmp_path / "cell.log")),
-        ],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    log = result.stderr + (tmp_path / "cell.log").read_text() + result.stdout
-    assert result.returncode == 0, log[-4000:]
-    summary = json.loads(result.stdout)
+    assert code == 0, log[-4000:]
     assert summary["solved"] is True
     assert summary["plan_executed"] == ["h8", "h4", "h2", "h1"]
     assert "access control by usernames" in log  # the router enforced the table all along

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import subprocess
 import threading
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
 
+from support.router import running_service
 from tandem.baxter import ARM_JOINTS, urdf_path
 from tandem.bus import Bus
 from tandem.messages import (
@@ -106,17 +105,8 @@ class Probe:
         return replies[0][1]
 
 
-@contextmanager
-def running_sim(router, *arguments: str) -> Iterator[subprocess.Popen[str]]:  # type: ignore[no-untyped-def]
+def running_sim(router, *arguments: str):  # type: ignore[no-untyped-def]
     """``python -m tandem.sim ARGUMENTS`` until its liveliness token shows; stopped after."""
-    process = router.spawn("-m", "tandem.sim", "--headless", *arguments)
-    try:
-        with Bus("probe-alive", router.config) as bus:
-            if not wait_until(lambda: "sim" in bus.alive(0.5), 60.0):
-                process.kill()
-                raise AssertionError(process.communicate()[1])
-        yield process
-    finally:
-        if process.poll() is None:
-            process.terminate()
-            process.wait(timeout=20)
+    return running_service(
+        router, "sim", "-m", "tandem.sim", "--headless", *arguments, ready_s=60.0, stop_s=20.0
+    )

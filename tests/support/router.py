@@ -7,9 +7,11 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
+from tandem.bus import Bus
 from tandem.config import BusConfig
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -88,3 +90,28 @@ def wait_for(
         if value or time.monotonic() > deadline:
             return bool(value)
         time.sleep(interval_s)
+
+
+@contextmanager
+def running_service(
+    router: Router,
+    name: str,
+    *arguments: str,
+    ready_s: float = 20.0,
+    stop_s: float = 10.0,
+    clean_exit: bool = False,
+) -> Iterator[subprocess.Popen[str]]:
+    """``python ARGUMENTS`` until the liveliness token of ``name`` shows; stopped on the way
+    out, where with ``clean_exit`` it must exit with 0 (unless the test killed it)."""
+    process = router.spawn(*arguments)
+    try:
+        with Bus("probe-alive", router.config) as bus:
+            if not wait_for(lambda: name in bus.alive(0.5), ready_s):
+                process.kill()
+                raise AssertionError(process.communicate()[1])
+        yield process
+    finally:
+        if process.poll() is None:
+            process.terminate()
+            code = process.wait(timeout=stop_s)
+            assert code == 0 or not clean_exit, f"{name} exited with {code}"

@@ -1,0 +1,41 @@
+"""Test helper: ``tandem demo`` as a process on a router of its own."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+from support.router import free_port
+from tandem.launcher import tandem_command
+
+
+def run_demo(tmp_path: Path, *arguments: str, timeout_s: float = 400.0) -> tuple[int, dict, str]:
+    """Runs ``tandem demo --headless --json ARGUMENTS`` with its log in ``tmp_path``; returns
+    the exit code, the JSON summary (empty if none) and the log (stderr and the cell's)."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    env = dict(
+        os.environ,
+        TANDEM_CONNECT=endpoint,
+        TANDEM_LISTEN=endpoint,
+        TANDEM_PREFIX=f"demo{os.getpid()}",
+        TANDEM_STATE_DIR=str(tmp_path / "state"),
+        MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"),
+    )
+    result = subprocess.run(
+        [
+            *tandem_command("demo", "--headless", "--json"),
+            "--log",
+            str(tmp_path / "cell.log"),
+            *arguments,
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+    )
+    summary = json.loads(result.stdout) if result.stdout.strip().startswith("{") else {}
+    cell_log = tmp_path / "cell.log"
+    log = result.stderr + (cell_log.read_text() if cell_log.exists() else "")
+    return result.returncode, summary, log
