@@ -152,7 +152,7 @@ class Bus:
         Invalid payloads are counted and logged with the key and field, and never reach the
         handler. The handler runs on a Zenoh thread: it must return quickly.
         """
-        decode = topic.message.decode
+        decode = topic.message.decoder()
         subscription_key = self.key(topic, **parameters)
         exact = "*" not in subscription_key
         received = self.counters.received

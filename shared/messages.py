@@ -7,11 +7,11 @@ by the publisher (``wearable/{wearer}/imu``) and are wildcards for subscribers.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from itertools import pairwise
 from typing import Annotated, Generic, Literal, TypeVar
 
-from tandem.schema import SCHEMA_VERSION, Bounds, MaxItems, Message, MessageError, message
+from tandem.schema import SCHEMA_VERSION, Bounds, MaxItems, Message, MessageError, field
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -51,7 +51,6 @@ MAX_JOINTS = 64
 # --- wearable -> har ------------------------------------------------------------------------
 
 
-@message
 class ImuBatch(Message):
     """A batch of wrist acceleration samples from one wearable.
 
@@ -80,7 +79,6 @@ class ImuBatch(Message):
 # --- har -> planner -------------------------------------------------------------------------
 
 
-@message
 class Gesture(Message):
     """A recognised human gesture.
 
@@ -111,7 +109,6 @@ class Gesture(Message):
 # --- planner -> all -------------------------------------------------------------------------
 
 
-@message
 class NextAction(Message):
     """An action the plan asks for next.
 
@@ -126,7 +123,6 @@ class NextAction(Message):
     hyperarc: str
 
 
-@message
 class PlannerState(Message):
     """The cooperation state, published on every change and answered on query.
 
@@ -157,7 +153,6 @@ class PlannerState(Message):
     reason: str = ""
 
 
-@message
 class Suggestion(Message):
     """What the human is asked to do next.
 
@@ -177,7 +172,6 @@ class Suggestion(Message):
 CommandName = Literal["initialise", "stop", "position", "grasp", "leave", "handover", "hold"]
 
 
-@message
 class RobotCommand(Message):
     """A high-level command for the controller.
 
@@ -200,7 +194,6 @@ class RobotCommand(Message):
     timeout_s: Annotated[float, Bounds(0.0, 3600.0)] | None = None
 
 
-@message
 class RobotFeedback(Message):
     """Progress of a robot command.
 
@@ -220,7 +213,6 @@ class RobotFeedback(Message):
 # --- controller <-> backend -----------------------------------------------------------------
 
 
-@message
 class JointCommand(Message):
     """Joint velocity set-points for the backend.
 
@@ -240,7 +232,6 @@ class JointCommand(Message):
         return _per_joint(self, "velocities")
 
 
-@message
 class JointState(Message):
     """Measured joint state from the backend.
 
@@ -274,7 +265,6 @@ def _per_joint(message: JointCommand | JointState, *arrays: str) -> tuple[str, s
     return None
 
 
-@message
 class ObjectPose(Message):
     """Pose of one object of the work cell.
 
@@ -291,7 +281,6 @@ class ObjectPose(Message):
     held_by: str | None = None
 
 
-@message
 class WorldObjects(Message):
     """Poses of the objects of the work cell, from the backend.
 
@@ -304,7 +293,6 @@ class WorldObjects(Message):
     objects: Annotated[tuple[ObjectPose, ...], MaxItems(256)]
 
 
-@message
 class JointLimits(Message):
     """Limits of one joint.
 
@@ -321,7 +309,6 @@ class JointLimits(Message):
     velocity: Annotated[float, Bounds(0.0)]
 
 
-@message
 class BackendDescription(Message):
     """What a robot backend offers, answered on ``backend/describe``.
 
@@ -345,7 +332,6 @@ class BackendDescription(Message):
     table_height: float
 
 
-@message
 class HumanHand(Message):
     """What the human's hand does in the work cell (a simulated human, or a tracker).
 
@@ -364,7 +350,6 @@ class HumanHand(Message):
 # --- every service --------------------------------------------------------------------------
 
 
-@message
 class ServiceStatus(Message):
     """A service's answer on ``<service>/status``.
 
@@ -389,7 +374,6 @@ class ServiceStatus(Message):
     health: dict[str, str | float | bool | None] = field(default_factory=dict)
 
 
-@message
 class BenchProbe(Message):
     """A timestamped filler message for ``tandem bench bus``.
 

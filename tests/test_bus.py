@@ -97,12 +97,12 @@ def test_bad_payload_errors_name_the_field(router: Router, echo) -> None:
         raw.put(payload)
         assert wait_for(lambda: status_of(bus, "echo").last_error != "")
         assert status_of(bus, "echo").last_error == (
-            f"{key}: Gesture.confidence: must be finite, got inf"
+            f"{key}: Gesture.confidence: must be a finite number <= 1.0"
         )
         raw.undeclare()
     echo.terminate()
     stderr = echo.communicate(timeout=10)[1]
-    assert "Gesture.confidence: must be finite" in stderr
+    assert "Gesture.confidence: must be a finite number <= 1.0" in stderr
 
 
 def test_query_times_out_without_answer(router: Router) -> None:
@@ -163,7 +163,7 @@ def test_prefix_separates_work_cells(router: Router, echo) -> None:
 def test_publisher_refuses_invalid_messages(router: Router) -> None:
     with Bus("test", router.config) as bus:
         publisher = bus.publisher(TOPICS.gesture)
-        with pytest.raises(ValueError, match=r"Gesture.confidence: 1.5 is outside"):
+        with pytest.raises(ValueError, match=r"Gesture.confidence: must be a finite number <= 1.0"):
             publisher.put(Gesture(label="x", confidence=1.5, t_start=0, t_end=1, wearer="w", seq=0))
         assert bus.counters.published == {}
 

@@ -156,7 +156,7 @@ def test_inject_gesture_rejects_bad_confidence(router: Router) -> None:
         timeout=30,
     )
     assert result.returncode == 2
-    assert "Gesture.confidence: must be finite" in result.stdout
+    assert "Gesture.confidence: must be a finite number >= 0.0" in result.stdout
 
 
 def test_inject_imu_streams_a_recording(router: Router, tmp_path: Path) -> None:

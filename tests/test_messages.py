@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import re
 import types
@@ -11,14 +10,15 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import msgpack
+import msgspec
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tandem import messages as contracts
-from tandem import schema as schema_module
 from tandem.messages import TOPICS, Gesture, ImuBatch, JointState, Message, MessageError
-from tandem.schema import MAX_ITEMS, Bounds, MaxItems
+from tandem.schema import MAX_ITEMS, field
 
 MESSAGE_TYPES = [
     value
@@ -31,52 +31,46 @@ DOCS = Path(__file__).resolve().parent.parent / "docs" / "messages.md"
 FAST = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
-def strategy_for(annotation: Any, bounds: Bounds | None = None) -> st.SearchStrategy[Any]:
-    """Values of a schema annotation, within its constraints (small arrays)."""
-    limit = 4
+def strategy_for(annotation: Any, limits: tuple[float, float] | None = None) -> st.SearchStrategy:
+    """Values of a (translated) schema annotation, within its constraints, small arrays."""
+    size = 4
     if get_origin(annotation) is Annotated:
         annotation, *metadata = get_args(annotation)
-        for item in metadata:
-            if isinstance(item, Bounds):
-                bounds = item
-            elif isinstance(item, MaxItems):
-                limit = min(limit, item.count)
+        for meta in metadata:
+            if meta.ge is not None:
+                limits = (meta.ge, meta.le)
+            if meta.max_length is not None:
+                size = min(size, meta.max_length)
     origin, arguments = get_origin(annotation), get_args(annotation)
-    low, high = (bounds.low, bounds.high) if bounds else (-math.inf, math.inf)
+    low, high = limits or (None, None)
     if annotation is float:
-        return st.floats(
-            min_value=None if low == -math.inf else low,
-            max_value=None if high == math.inf else high,
-            allow_nan=False,
-            allow_infinity=False,
-        )
+        return st.floats(low, high, allow_nan=False, allow_infinity=False)
     if annotation is int:
-        return st.integers(
-            min_value=-(2**62) if low == -math.inf else int(low),
-            max_value=2**62 if high == math.inf else int(high),
-        )
+        return st.integers(max(int(low), -(2**62)), min(int(high), 2**62))
     if annotation is str:
-        return st.text(max_size=12)
+        return st.text(max_size=min(size, 12))
     if annotation is bool:
         return st.booleans()
     if origin is Literal:
         return st.sampled_from(arguments)
     if origin in (Union, types.UnionType):
         return st.one_of(
-            *(
-                st.none() if member is type(None) else strategy_for(member, bounds)
-                for member in arguments
-            )
+            *(st.none() if member is type(None) else strategy_for(member) for member in arguments)
         )
     if origin is tuple:
         if len(arguments) == 2 and arguments[1] is Ellipsis:
-            return st.lists(strategy_for(arguments[0], bounds), max_size=limit).map(tuple)
-        return st.tuples(*(strategy_for(argument, bounds) for argument in arguments))
+            return st.lists(strategy_for(arguments[0]), max_size=size).map(tuple)
+        return st.tuples(*(strategy_for(argument) for argument in arguments))
     if origin is dict:
-        return st.dictionaries(st.text(max_size=6), strategy_for(arguments[1], bounds), max_size=3)
+        keys, values = arguments
+        return st.dictionaries(strategy_for(keys), strategy_for(values), max_size=min(size, 3))
     if isinstance(annotation, type) and issubclass(annotation, Message):
         return instances(annotation)
     raise TypeError(annotation)
+
+
+def field_names(message_type: type[Message]) -> list[str]:
+    return list(message_type.__struct_fields__)
 
 
 SAME_LENGTH = {  # types whose invariant wants arrays as long as a leading one
@@ -112,13 +106,10 @@ def _matched(draw: st.DrawFn, message_type: type[Message], fields: dict[str, Any
 def instances(message_type: type[Message]) -> st.SearchStrategy[Message]:
     """Valid instances of a message type (those that also satisfy its invariant)."""
     hints = typing.get_type_hints(message_type, include_extras=True)
-    names = [name for name, _, _ in message_type._schema().fields]
-    fields = {name: strategy_for(hints[name]) for name in names}
+    fields = {name: strategy_for(hints[name]) for name in field_names(message_type)}
     if message_type.__name__ in SAME_LENGTH:
-        built = _matched(message_type, fields)
-    else:
-        built = st.builds(message_type, **fields)
-    return built.filter(lambda message: message.invariant() is None)
+        return _matched(message_type, fields)
+    return st.builds(message_type, **fields).filter(lambda message: message.invariant() is None)
 
 
 @pytest.mark.parametrize("message_type", MESSAGE_TYPES, ids=lambda cls: cls.__name__)
@@ -161,10 +152,8 @@ WRONG_VALUES = st.one_of(
 
 @pytest.mark.parametrize("message_type", MESSAGE_TYPES, ids=lambda cls: cls.__name__)
 def test_a_wrong_field_is_rejected_and_named(message_type: type[Message]) -> None:
-    names = [name for name, _, _ in message_type._schema().fields]
-
     @FAST
-    @given(instances(message_type), st.sampled_from(names), WRONG_VALUES)
+    @given(instances(message_type), st.sampled_from(field_names(message_type)), WRONG_VALUES)
     def check(message: Message, name: str, wrong: Any) -> None:
         data = message.to_dict() | {"v": 1, name: wrong}
         with pytest.raises(MessageError) as raised:
@@ -180,17 +169,17 @@ def test_missing_unknown_and_version_fields_are_rejected(message_type: type[Mess
     @given(instances(message_type))
     def check(message: Message) -> None:
         data = message.to_dict() | {"v": 1}
-        for broken, field in (
+        for broken, culprit in (
             (data | {"surplus": 1}, "surplus"),
             (data | {"v": 2}, "v"),
             ({key: value for key, value in data.items() if key != "v"}, "v"),
         ):
             with pytest.raises(MessageError) as raised:
                 message_type.decode(msgpack.packb(broken))
-            assert raised.value.field == field
-        required = message_type._schema().required
+            assert raised.value.field == culprit
+        required = [info.name for info in msgspec.structs.fields(message_type) if info.required]
         if required:
-            name = sorted(required)[0]
+            name = required[0]
             with pytest.raises(MessageError, match="missing"):
                 message_type.decode(msgpack.packb({k: v for k, v in data.items() if k != name}))
 
@@ -211,7 +200,7 @@ def test_invariants_across_fields() -> None:
 def test_nested_errors_name_the_path() -> None:
     state = JointState(stamp=0.0, names=("a",), positions=(0.0,), velocities=(0.0,))
     data = state.to_dict() | {"v": 1, "positions": [float("nan")]}
-    with pytest.raises(MessageError, match=r"JointState.positions\[0\]: must be finite, got nan"):
+    with pytest.raises(MessageError, match=r"JointState.positions\[0\]: must be finite"):
         JointState.decode(msgpack.packb(data))
 
 
@@ -221,7 +210,7 @@ def test_every_key_and_message_is_documented() -> None:
         assert f"`tandem/{topic.key}`" in text, f"{topic.key} is not in docs/messages.md"
     for message_type in MESSAGE_TYPES:
         assert re.search(rf"^### {message_type.__name__}\b", text, re.M), message_type.__name__
-        for name, _, _ in message_type._schema().fields:
+        for name in field_names(message_type):
             assert f"| `{name}` |" in text.split(f"### {message_type.__name__}")[1].split("###")[0]
 
 
@@ -265,46 +254,31 @@ def _outcome(call: Any) -> tuple[str, Any]:
 
 
 @pytest.mark.parametrize("message_type", MESSAGE_TYPES, ids=lambda cls: cls.__name__)
-def test_compiled_codec_agrees_with_the_field_converters(message_type: type[Message]) -> None:
-    """The compiled fast path accepts exactly what the converters accept, with equal results,
-    and rejects the rest with the converters' error."""
-    schema = message_type._schema()
-    names = [name for name, _, _ in schema.fields]
-
-    def by_converters(data: dict[str, Any]) -> Message:
-        try:
-            return schema_module._decode_partial(message_type, dict(data), "")
-        except schema_module._FieldError as error:
-            raise MessageError(message_type.__name__, error.path, error.reason) from None
-
-    def encoded_by_converters(message: Message) -> dict[str, Any]:
-        try:
-            data = {
-                name: schema_module._plain(convert(getattr(message, name), name))
-                for name, convert, _ in schema.fields
-            }
-        except schema_module._FieldError as error:
-            raise MessageError(message_type.__name__, error.path, error.reason) from None
-        problem = message.invariant()
-        if problem is not None:
-            raise MessageError(message_type.__name__, *problem)
-        return data
+def test_encoding_checks_exactly_what_decoding_checks(message_type: type[Message]) -> None:
+    """A message with any one field swapped for arbitrary data: ``encode`` accepts it exactly
+    when its plain form, packed by another msgpack implementation, decodes (with an equal
+    result), and otherwise names the same field; ``from_dict`` agrees (its reasons name
+    Python's types, not msgpack's)."""
 
     @FAST
-    @given(instances(message_type), st.sampled_from(names), st.data())
+    @given(instances(message_type), st.sampled_from(field_names(message_type)), st.data())
     def check(message: Message, name: str, data: st.DataObject) -> None:
-        valid = getattr(message, name)
-        value = data.draw(st.one_of(ANY_VALUE, _near_valid(valid)))
+        value = data.draw(st.one_of(ANY_VALUE, _near_valid(getattr(message, name))))
         fields = message.to_dict() | {name: value}
-        decoded = _outcome(lambda: message_type.from_dict(fields))
-        assert decoded == _outcome(lambda: by_converters(fields))
-        if decoded[0] == "ok":
-            rebuilt = message_type.from_dict(fields)
-            assert repr(message_type.decode(rebuilt.encode())) == repr(rebuilt)
-        built = dataclasses.replace(message, **{name: value})
-        assert _outcome(built.encode) == _outcome(
-            lambda: msgpack.packb(encoded_by_converters(built) | {"v": 1}, use_bin_type=True)
-        )
+        built = msgspec.structs.replace(message, **{name: value})
+        try:
+            packed = msgpack.packb(fields | {"v": 1}, use_bin_type=True)
+        except (TypeError, ValueError, OverflowError):  # beyond msgpack: 2**64 and up
+            assert _outcome(built.encode)[0] == "error"
+            return
+        encoded = _outcome(lambda: message_type.decode(built.encode()))
+        assert encoded == _outcome(lambda: message_type.decode(packed))
+        converted = _outcome(lambda: message_type.from_dict(fields))  # words Python's types
+        assert converted[0] == encoded[0]
+        if encoded[0] == "ok":
+            assert converted[1] == encoded[1]
+        else:
+            assert converted[1][0] == encoded[1][0]
 
     check()
 
@@ -315,8 +289,8 @@ def test_compiled_codec_agrees_with_the_field_converters(message_type: type[Mess
         ((0.0, math.nan), r"positions\[1\]: must be finite"),
         ((math.inf, 0.0), r"positions\[0\]: must be finite"),
         ((-math.inf, math.inf), r"positions\[0\]: must be finite"),
-        ((0.0, True), r"positions\[1\]: expected a number"),
-        ((0.0, "1"), r"positions\[1\]: expected a number"),
+        ((0.0, True), r"positions\[1\]: Expected `float`, got `bool`"),
+        ((0.0, "1"), r"positions\[1\]: Expected `float`, got `str`"),
     ],
 )
 def test_arrays_of_numbers_reject_every_bad_item(positions: tuple, problem: str) -> None:
@@ -333,3 +307,46 @@ def test_arrays_whose_sum_overflows_are_still_valid() -> None:
     decoded = JointState.decode(state.encode())
     assert decoded.positions == (1e308, 1e308)
     assert decoded.velocities == (0.0, 0.0) and type(decoded.velocities[0]) is float
+
+
+class Span(Message):
+    start: float
+    end: float
+
+    def invariant(self) -> tuple[str, str] | None:
+        return ("end", "is before start") if self.end < self.start else None
+
+
+class Spans(Message):
+    spans: tuple[Span, ...]
+    named: dict[str, Span | None] = field(default_factory=dict)
+
+
+def test_invariants_of_nested_messages_are_checked_with_their_path() -> None:
+    good, bad = {"v": 1, "start": 0.0, "end": 1.0}, {"v": 1, "start": 1.0, "end": 0.0}
+    with pytest.raises(MessageError, match=r"^Spans.spans\[1\].end: is before start$"):
+        Spans.decode(msgpack.packb({"v": 1, "spans": [good, bad]}))
+    with pytest.raises(MessageError, match=r"^Spans.named\['b'\].end: is before start$"):
+        Spans.decode(msgpack.packb({"v": 1, "spans": [], "named": {"a": None, "b": bad}}))
+    with pytest.raises(MessageError, match=r"^Spans.spans\[0\].end: is before start$"):
+        Spans(spans=(Span(start=1.0, end=0.0),)).encode()  # built in code: checked on encode
+    with pytest.raises(MessageError, match=r"^Spans.spans\[0\].end: is before start$"):
+        Spans.from_dict({"spans": [{"start": 1.0, "end": 0.0}]})
+    assert Spans.decode(Spans(spans=(Span(start=0.0, end=1.0),)).encode()).spans[0].end == 1.0
+
+
+def test_an_unsupported_field_type_is_refused_when_the_type_is_defined() -> None:
+    with pytest.raises(TypeError, match=r"message type Loose: unsupported field type set\[int\]"):
+        type("Loose", (Message,), {"__annotations__": {"items": set[int]}, "__module__": __name__})
+
+
+def test_numpy_values_are_sent_as_plain_numbers() -> None:
+    state = JointState(
+        stamp=np.float32(0.5),
+        names=("a", "b"),
+        positions=np.array([0.25, -1.0]),
+        velocities=(np.int64(2), np.float64(0.5)),
+    )
+    decoded = JointState.decode(state.encode())
+    assert decoded.positions == (0.25, -1.0) and decoded.velocities == (2.0, 0.5)
+    assert all(type(value) is float for value in (decoded.stamp, *decoded.velocities))
