@@ -87,7 +87,9 @@ class Publisher(Generic[M]):
         )
 
     def put(self, message: M) -> None:
-        """Validates, encodes and publishes ``message``; raises :class:`MessageError`."""
+        """Encodes and publishes ``message``; raises :class:`MessageError` for a value msgpack
+        cannot hold. The schema is checked by the receivers (:meth:`Message.validate` checks it
+        here)."""
         if type(message) is not self._type:
             raise TypeError(f"{self.key} carries {self._type.__name__}, not {type(message)}")
         self._publisher.put(message.encode())

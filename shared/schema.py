@@ -13,9 +13,10 @@ cross-field constraint is the type's :meth:`Message.invariant`.
 On the wire a message is a msgpack map of its fields plus ``"v"``, the schema version (nested
 messages carry it too). Decoding rejects anything that does not fit the schema exactly
 (unknown or missing fields, wrong types, NaN or infinite numbers, oversize arrays or strings,
-values out of bounds, another version) with a :class:`MessageError` naming the field, and
-encoding checks the same (it decodes what it wrote), so a malformed message never leaves a
-process either.
+values out of bounds, another version) with a :class:`MessageError` naming the field: the
+receiver is where messages are checked. Encoding only packs (a value msgpack cannot hold is a
+:class:`MessageError` naming the field); :meth:`Message.validate` checks a message before it
+is sent, as its receivers will.
 """
 
 from __future__ import annotations
@@ -133,7 +134,7 @@ def _encode_extra(value: Any) -> Any:
     """Numpy scalars and arrays, which services often hold, as plain numbers and lists."""
     if isinstance(value, np.generic | np.ndarray):
         return value.tolist()
-    raise NotImplementedError  # msgspec then names the type it cannot encode
+    raise TypeError(f"cannot encode a {type(value).__name__}")
 
 
 _ENCODER = msgspec.msgpack.Encoder(enc_hook=_encode_extra)
@@ -256,8 +257,8 @@ class Message(
     """Base of every message type: a frozen msgspec struct.
 
     Sequences are held as tuples, so messages are immutable and hashable where their fields
-    are. The constructor checks nothing; :meth:`decode`, :meth:`from_dict`, :meth:`encode` and
-    :meth:`validate` check the field types, then the invariants.
+    are. The constructor and :meth:`encode` check nothing; :meth:`decode`, :meth:`from_dict`
+    and :meth:`validate` check the field types, then the invariants.
     """
 
     def __init_subclass__(cls, **options: Any) -> None:
@@ -290,17 +291,16 @@ class Message(
         return _DECODERS.get(cls) or _decoder(cls)
 
     def encode(self) -> bytes:
-        """Validates the message and packs it as msgpack; raises :class:`MessageError`."""
+        """Packs the message as msgpack (numpy values as plain numbers), without checking the
+        schema (receivers do); raises :class:`MessageError` for a value msgpack cannot hold."""
         try:
-            payload = _ENCODER.encode(self)
-        except (TypeError, OverflowError) as error:  # a value msgpack cannot hold
+            return _ENCODER.encode(self)
+        except (TypeError, OverflowError) as error:
             raise self._unencodable(error) from None
-        (_DECODERS.get(type(self)) or _decoder(type(self)))(payload)  # what receivers check
-        return payload
 
     def validate(self) -> None:
-        """Checks every field against the schema; raises :class:`MessageError`."""
-        self.encode()
+        """Checks the message as its receivers will; raises :class:`MessageError`."""
+        (_DECODERS.get(type(self)) or _decoder(type(self)))(self.encode())
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Self:

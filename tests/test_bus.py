@@ -14,6 +14,7 @@ from support.router import ROOT, Router, wait_for
 from tandem.bus import Bus, BusError
 from tandem.config import BusConfig
 from tandem.messages import TOPICS, Gesture, ServiceStatus, Suggestion
+from tandem.schema import MessageError
 
 ECHO = str(ROOT / "tests" / "support" / "echo_service.py")
 
@@ -105,6 +106,20 @@ def test_bad_payload_errors_name_the_field(router: Router, echo) -> None:
     assert "Gesture.confidence: must be a finite number <= 1.0" in stderr
 
 
+def test_an_invalid_message_sent_typed_is_rejected_by_its_receiver(router: Router, echo) -> None:
+    invalid = Gesture(label="x", confidence=1.5, t_start=0.0, t_end=1.0, wearer="w", seq=0)
+    with pytest.raises(MessageError, match=r"^Gesture.confidence: must be a finite number <="):
+        invalid.validate()  # what a sender may check before it publishes
+    with Bus("test", router.config) as bus:
+        publisher = bus.publisher(TOPICS.gesture)
+        assert wait_for(publisher.matched)
+        publisher.put(invalid)
+        assert wait_for(lambda: status_of(bus, "echo").last_error != "")
+        status = status_of(bus, "echo")
+        assert status.last_error.endswith("Gesture.confidence: must be a finite number <= 1.0")
+        assert status.health["seen"] == 0
+
+
 def test_query_times_out_without_answer(router: Router) -> None:
     with Bus("test", router.config) as bus:
         started = time.monotonic()
@@ -160,11 +175,15 @@ def test_prefix_separates_work_cells(router: Router, echo) -> None:
         assert status_of(bus, "echo").health["seen"] == 0
 
 
-def test_publisher_refuses_invalid_messages(router: Router) -> None:
+def test_publisher_refuses_values_msgpack_cannot_hold(router: Router) -> None:
     with Bus("test", router.config) as bus:
         publisher = bus.publisher(TOPICS.gesture)
-        with pytest.raises(ValueError, match=r"Gesture.confidence: must be a finite number <= 1.0"):
-            publisher.put(Gesture(label="x", confidence=1.5, t_start=0, t_end=1, wearer="w", seq=0))
+        huge = Gesture(label="x", confidence=1, t_start=0, t_end=1, wearer="w", seq=2**64)
+        with pytest.raises(MessageError, match=r"^Gesture.seq: can't serialize ints"):
+            publisher.put(huge)
+        strange = Gesture(label="x", confidence=1, t_start=0, t_end=1, wearer=object(), seq=0)
+        with pytest.raises(MessageError, match=r"^Gesture.wearer: cannot encode a object$"):
+            publisher.put(strange)
         assert bus.counters.published == {}
 
 

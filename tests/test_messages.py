@@ -188,13 +188,13 @@ def test_missing_unknown_and_version_fields_are_rejected(message_type: type[Mess
 
 def test_invariants_across_fields() -> None:
     with pytest.raises(MessageError, match=r"JointState.positions: 1 values for 2 names"):
-        JointState(stamp=0.0, names=("a", "b"), positions=(0.0,), velocities=(0.0, 0.0)).encode()
+        JointState(stamp=0.0, names=("a", "b"), positions=(0.0,), velocities=(0.0, 0.0)).validate()
     with pytest.raises(MessageError, match=r"ImuBatch.stamps: must be strictly increasing"):
         ImuBatch(
             wearer="w", rate_hz=50.0, stamps=(0.1, 0.1), acceleration=((0, 0, 9.8),) * 2
-        ).encode()
+        ).validate()
     with pytest.raises(MessageError, match=r"Gesture.t_end: 1.0 is before t_start 2.0"):
-        Gesture(label="x", confidence=1.0, t_start=2.0, t_end=1.0, wearer="w", seq=0).encode()
+        Gesture(label="x", confidence=1.0, t_start=2.0, t_end=1.0, wearer="w", seq=0).validate()
 
 
 def test_nested_errors_name_the_path() -> None:
@@ -245,6 +245,15 @@ def _near_valid(draw: st.DrawFn, valid: Any) -> Any:
     return draw(SCALARS)
 
 
+def _plain(value: Any) -> Any:
+    """Nested messages as maps, for another msgpack implementation."""
+    if isinstance(value, Message):
+        return value.to_dict()
+    if isinstance(value, tuple | list):
+        return [_plain(item) for item in value]
+    return {key: _plain(item) for key, item in value.items()} if isinstance(value, dict) else value
+
+
 def _outcome(call: Any) -> tuple[str, Any]:
     """What a call gave (its repr tells 1 from 1.0 and tuples from lists), or its error."""
     try:
@@ -254,17 +263,17 @@ def _outcome(call: Any) -> tuple[str, Any]:
 
 
 @pytest.mark.parametrize("message_type", MESSAGE_TYPES, ids=lambda cls: cls.__name__)
-def test_encoding_checks_exactly_what_decoding_checks(message_type: type[Message]) -> None:
-    """A message with any one field swapped for arbitrary data: ``encode`` accepts it exactly
-    when its plain form, packed by another msgpack implementation, decodes (with an equal
-    result), and otherwise names the same field; ``from_dict`` agrees (its reasons name
-    Python's types, not msgpack's)."""
+def test_validate_checks_exactly_what_decoding_checks(message_type: type[Message]) -> None:
+    """A message with any one field swapped for arbitrary data: its encoding decodes exactly
+    when its plain form, packed by another msgpack implementation, does (with an equal
+    result), and otherwise names the same field; ``validate`` and ``from_dict`` agree (the
+    reasons of ``from_dict`` name Python's types, not msgpack's)."""
 
     @FAST
     @given(instances(message_type), st.sampled_from(field_names(message_type)), st.data())
     def check(message: Message, name: str, data: st.DataObject) -> None:
         value = data.draw(st.one_of(ANY_VALUE, _near_valid(getattr(message, name))))
-        fields = message.to_dict() | {name: value}
+        fields = message.to_dict() | {name: _plain(value)}
         built = msgspec.structs.replace(message, **{name: value})
         try:
             packed = msgpack.packb(fields | {"v": 1}, use_bin_type=True)
@@ -273,6 +282,7 @@ def test_encoding_checks_exactly_what_decoding_checks(message_type: type[Message
             return
         encoded = _outcome(lambda: message_type.decode(built.encode()))
         assert encoded == _outcome(lambda: message_type.decode(packed))
+        assert _outcome(built.validate) == (("ok", "None") if encoded[0] == "ok" else encoded)
         converted = _outcome(lambda: message_type.from_dict(fields))  # words Python's types
         assert converted[0] == encoded[0]
         if encoded[0] == "ok":
@@ -296,7 +306,7 @@ def test_encoding_checks_exactly_what_decoding_checks(message_type: type[Message
 def test_arrays_of_numbers_reject_every_bad_item(positions: tuple, problem: str) -> None:
     state = JointState(stamp=0.0, names=("a", "b"), positions=positions, velocities=(0.0, 0.0))
     with pytest.raises(MessageError, match=problem):
-        state.encode()
+        state.validate()
     data = {**state.to_dict(), "v": 1}
     with pytest.raises(MessageError, match=problem):
         JointState.decode(msgpack.packb(data))
@@ -329,7 +339,7 @@ def test_invariants_of_nested_messages_are_checked_with_their_path() -> None:
     with pytest.raises(MessageError, match=r"^Spans.named\['b'\].end: is before start$"):
         Spans.decode(msgpack.packb({"v": 1, "spans": [], "named": {"a": None, "b": bad}}))
     with pytest.raises(MessageError, match=r"^Spans.spans\[0\].end: is before start$"):
-        Spans(spans=(Span(start=1.0, end=0.0),)).encode()  # built in code: checked on encode
+        Spans(spans=(Span(start=1.0, end=0.0),)).validate()  # built in code: checked here
     with pytest.raises(MessageError, match=r"^Spans.spans\[0\].end: is before start$"):
         Spans.from_dict({"spans": [{"start": 1.0, "end": 0.0}]})
     assert Spans.decode(Spans(spans=(Span(start=0.0, end=1.0),)).encode()).spans[0].end == 1.0

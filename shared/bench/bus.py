@@ -32,7 +32,7 @@ from tandem.messages import TOPICS, BenchProbe
 IMPLEMENTATIONS = ("zenoh", "tandem")
 LATENCY_MESSAGES = 2000
 LATENCY_RATE_HZ = 1000.0
-ROUNDS = 3
+ROUNDS = 5
 IDLE_END_S = 1.0
 _HEADER = struct.Struct("<QQ")
 
