@@ -1,10 +1,13 @@
 """Wearable gesture recognition (Bruno et al., ICRA 2013; CASE 2012): per gesture, GMMs over
 (t, gravity) and (t, body acceleration) trained offline, GMR expected curves, and an online
-recogniser that slides a window per model over the stream. A library; the Zenoh service is
+recogniser that slides a window per model over the stream; optionally a learned decision layer
+over the models' distances and window cues picks the gesture. A library; the Zenoh service is
 built on it."""
 
-from .bank import WindowBank
-from .dataset import Example, load_dataset, wearer_of
+from .bank import PARTS, WindowBank
+from .cues import CUES, CueSpec, cues
+from .dataset import Example, held_still, load_dataset, wearer_of
+from .decision import DecisionLayer
 from .defaults import DEFAULT_MODELS, train_assembly_models
 from .errors import DatasetError, HarError, ModelFileError, StreamError, TrainingError
 from .evaluation import (
@@ -29,6 +32,7 @@ from .preprocess import (
 )
 from .recogniser import Detection, Recogniser, Step
 from .resample import StreamResampler, resample
+from .stacking import DecisionConfig, layer_inputs, train_with_decision, wearer_groups
 from .synthetic import (
     ASSEMBLY_GESTURES,
     Idle,
@@ -48,11 +52,16 @@ from .training import TrainingConfig, features_of, train, train_gesture
 
 __all__ = [
     "ASSEMBLY_GESTURES",
+    "CUES",
     "DEFAULT_MODELS",
     "FEATURES",
+    "PARTS",
     "UNKNOWN",
     "Calibration",
+    "CueSpec",
     "DatasetError",
+    "DecisionConfig",
+    "DecisionLayer",
     "Detection",
     "EvaluationReport",
     "Example",
@@ -81,12 +90,15 @@ __all__ = [
     "TrainingConfig",
     "TrainingError",
     "WindowBank",
+    "cues",
     "evaluate",
     "features_of",
     "fit_mixture",
     "generate",
     "generate_idle",
     "generate_stream",
+    "held_still",
+    "layer_inputs",
     "leave_one_wearer_out",
     "load_dataset",
     "load_models",
@@ -100,5 +112,7 @@ __all__ = [
     "train",
     "train_assembly_models",
     "train_gesture",
+    "train_with_decision",
+    "wearer_groups",
     "wearer_of",
 ]

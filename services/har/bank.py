@@ -6,7 +6,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["WindowBank"]
+__all__ = ["PARTS", "WindowBank"]
+
+PARTS = ("gravity", "body")
+"""The two parts of a distance: gravity (features 0-2) and body acceleration (3-5)."""
 
 
 class WindowBank:
@@ -15,7 +18,8 @@ class WindowBank:
     Window p covers the last ``lengths[p]`` rows of the history; it is resampled to the
     model's steps by linear interpolation and compared with the expected curve. Models with
     fewer steps or scales are padded (zero whitening, repeated scales), so the result has a
-    fixed shape (ends, models, scales).
+    fixed shape (ends, models, scales). The covariances are block-diagonal (the gravity and the
+    body mixtures are fitted apart), so a distance is the sum of a gravity and a body part.
 
     Args:
         models: :class:`~tandem.har.model.GestureModel` instances.
@@ -39,7 +43,7 @@ class WindowBank:
         self._mean = np.zeros((count, steps, 6))
         self._whitening = np.zeros((count, steps, 6, 6))
         self._steps = np.empty(count)
-        self._log_det = np.empty(count)
+        self._log_det = np.empty((count, len(PARTS)))
         for pair, (model, length) in enumerate(pairs):
             position = np.linspace(0.0, length - 1.0, model.length)
             lower = np.minimum(np.floor(position).astype(int), length - 2)
@@ -48,23 +52,36 @@ class WindowBank:
             self._mean[pair, : model.length] = model.mean
             self._whitening[pair, : model.length] = model.whitening
             self._steps[pair] = model.length
-            self._log_det[pair] = model.log_det
+            self._log_det[pair] = model.part_log_dets
             self._offsets[pair, model.length :] = -1  # padding: any valid row, weight 0
 
     def distances(self, history: np.ndarray, ends: int) -> np.ndarray:
         """Distances of the windows ending at each of the last ``ends`` rows of ``history``
         (N, 6), shape (ends, models, scales); a window reaching before the first row is at
         infinite distance."""
-        end_rows = len(history) - ends + np.arange(ends)
+        return self.part_distances(history, ends).sum(axis=3)
+
+    def part_distances(self, history: np.ndarray, ends: int) -> np.ndarray:
+        """The gravity and body parts of :meth:`distances` (each its mean squared
+        Mahalanobis distance plus mean log-determinant), shape (ends, models, scales, 2)."""
+        return self.part_distances_at(history, len(history) - ends + np.arange(ends))
+
+    def part_distances_at(self, history: np.ndarray, end_rows: np.ndarray) -> np.ndarray:
+        """:meth:`part_distances` of the windows ending at rows ``end_rows`` (E,) of
+        ``history``, shape (E, models, scales, 2)."""
+        ends = len(end_rows)
         rows = end_rows[:, None, None] + self._offsets[None]
         valid = end_rows[:, None] - (self.lengths[None] - 1) >= 0
         rows = np.clip(rows, 0, len(history) - 1)  # invalid windows read any row
         after = np.minimum(rows + 1, len(history) - 1)
         windows = history[rows] * (1.0 - self._weights) + history[after] * self._weights
         whitened = np.einsum("ptij,eptj->epti", self._whitening, windows - self._mean)
-        result = np.einsum("epti,epti->ep", whitened, whitened) / self._steps + self._log_det
+        squares = np.einsum("epti,epti->epi", whitened, whitened).reshape(
+            ends, len(self.lengths), 2, 3
+        )
+        result = squares.sum(axis=3) / self._steps[:, None] + self._log_det
         result[~valid] = np.inf
-        return result.reshape(ends, *self.shape)
+        return result.reshape(ends, *self.shape, len(PARTS))
 
     def window(self, history: np.ndarray, pair: int) -> np.ndarray:
         """Window ``pair`` (model * scales + scale) ending at the last row, resampled to its

@@ -15,6 +15,7 @@ from .dataset import load_dataset
 from .errors import HarError
 from .evaluation import UNKNOWN, EvaluationReport, evaluate, leave_one_wearer_out
 from .modelfile import load_models, save_models
+from .stacking import DecisionConfig, train_with_decision
 from .synthetic import ASSEMBLY_GESTURES, Person, generate
 from .training import TrainingConfig, train
 
@@ -81,6 +82,11 @@ def _data_options(parser: argparse.ArgumentParser) -> None:
         help="rest estimate at the start of each stream for the orientation normalisation "
         "[s]; 0: none (default: %(default)s)",
     )
+    parser.add_argument(
+        "--decision",
+        action="store_true",
+        help="add a decision layer, trained on windows of held-out training wearers",
+    )
 
 
 def _classes(arguments: argparse.Namespace) -> list[str] | None:
@@ -107,14 +113,20 @@ def _train(arguments: argparse.Namespace) -> int:
     try:
         examples = load_dataset(arguments.data, _classes(arguments), ProgressBar("reading"))
         groups = defaultdict(list)
+        wearers = defaultdict(list)
         for example in examples:
             groups[example.label].append(example.recording)
+            wearers[example.label].append(example.wearer)
         config = TrainingConfig(
             rate_hz=arguments.rate, seed=arguments.seed, calibration_s=arguments.calibration
         )
-        models = train(
-            groups, config, ProgressBar("training"), {"source": str(Path(arguments.data))}
-        )
+        metadata = {"source": str(Path(arguments.data))}
+        if arguments.decision:
+            models = train_with_decision(
+                groups, wearers, config, DecisionConfig(), ProgressBar("training"), metadata
+            )
+        else:
+            models = train(groups, config, ProgressBar("training"), metadata)
         save_models(arguments.out, models)
     except (HarError, OSError) as error:
         print(f"tandem har train: {error}", file=sys.stderr)
@@ -148,7 +160,8 @@ def _crossval(arguments: argparse.Namespace) -> int:
         config = TrainingConfig(
             rate_hz=arguments.rate, seed=arguments.seed, calibration_s=arguments.calibration
         )
-        report = leave_one_wearer_out(examples, config, ProgressBar("folds"))
+        decision = DecisionConfig() if arguments.decision else None
+        report = leave_one_wearer_out(examples, config, ProgressBar("folds"), decision)
     except HarError as error:
         print(f"tandem har crossval: {error}", file=sys.stderr)
         return ERROR

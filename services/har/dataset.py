@@ -7,11 +7,13 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
+
 from tandem.recordings import Recording, RecordingError, read_recording
 
 from .errors import DatasetError
 
-__all__ = ["Example", "load_dataset", "wearer_of"]
+__all__ = ["Example", "held_still", "load_dataset", "wearer_of"]
 
 RECORDING_SUFFIXES = (".txt", ".csv")
 _WHARF_VOLUNTEER = re.compile(r"-([mf]\d+)(?:_\d+)?$")
@@ -41,6 +43,30 @@ def wearer_of(path: Path, recording: Recording) -> str:
         return recording.metadata["wearer"]
     match = _WHARF_VOLUNTEER.search(path.stem)
     return match.group(1) if match else "unknown"
+
+
+def held_still(recording: Recording, window_s: float) -> Recording:
+    """``recording`` if it lasts at least ``window_s`` [s], else padded to that length with
+    its first and last sample held still (half the missing length each side, at its rate),
+    so that it fills one window of the recogniser."""
+    lead_s = max(0.0, window_s - float(recording.stamps[-1] - recording.stamps[0])) / 2.0
+    period = 1.0 / recording.rate_hz
+    lead = np.arange(1, round(lead_s / period) + 1) * period
+    if not len(lead):
+        return recording
+    stamps = np.concatenate((recording.stamps[0] - lead[::-1], recording.stamps))
+    acceleration = recording.acceleration
+    return Recording(
+        np.concatenate((stamps, recording.stamps[-1] + lead)),
+        np.concatenate(
+            (
+                np.repeat(acceleration[:1], len(lead), axis=0),
+                acceleration,
+                np.repeat(acceleration[-1:], len(lead), axis=0),
+            )
+        ),
+        dict(recording.metadata),
+    )
 
 
 def load_dataset(

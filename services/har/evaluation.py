@@ -13,9 +13,10 @@ import numpy as np
 
 from tandem.recordings import Recording
 
-from .dataset import Example
+from .dataset import Example, held_still
 from .model import ModelSet
 from .recogniser import Detection, Recogniser
+from .stacking import DecisionConfig, train_with_decision
 from .training import TrainingConfig, train
 
 __all__ = [
@@ -102,23 +103,11 @@ class EvaluationReport:
 
 
 def stream_recording(
-    recogniser: Recogniser, recording: Recording, lead_s: float = 0.0
+    recogniser: Recogniser, recording: Recording
 ) -> tuple[list[Detection], list[float]]:
-    """Streams a recording in batches of :data:`BATCH_SAMPLES`, with its first and last
-    sample held still for ``lead_s`` [s] before and after (so that a gesture at the very edge
-    has a full window). Returns the detections and the cost of each batch per sample [ms]."""
+    """Streams a recording in batches of :data:`BATCH_SAMPLES`. Returns the detections and
+    the cost of each batch per sample [ms]."""
     stamps, acceleration = recording.stamps, recording.acceleration
-    if lead_s > 0.0:
-        period = 1.0 / recording.rate_hz
-        lead = np.arange(1, round(lead_s / period) + 1) * period
-        stamps = np.concatenate((stamps[0] - lead[::-1], stamps, stamps[-1] + lead))
-        acceleration = np.concatenate(
-            (
-                np.repeat(acceleration[:1], len(lead), axis=0),
-                acceleration,
-                np.repeat(acceleration[-1:], len(lead), axis=0),
-            )
-        )
     recogniser.reset()
     detections: list[Detection] = []
     costs = []
@@ -143,10 +132,8 @@ def evaluate(
     predictions = []
     costs: list[float] = []
     for count, example in enumerate(examples, start=1):
-        recording = example.recording
-        duration_s = float(recording.stamps[-1] - recording.stamps[0])
-        lead_s = max(0.0, window_s - duration_s) / 2.0
-        detections, batch_costs = stream_recording(recogniser, recording, lead_s)
+        padded = held_still(example.recording, window_s)
+        detections, batch_costs = stream_recording(recogniser, padded)
         costs.extend(batch_costs)
         predictions.append(_prediction(example, detections))
         if progress is not None:
@@ -159,11 +146,13 @@ def leave_one_wearer_out(
     examples: Sequence[Example],
     config: TrainingConfig | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    decision: DecisionConfig | None = None,
 ) -> EvaluationReport:
     """Trains without each wearer in turn and evaluates on that wearer's recordings only; the
     report pools every fold. A wearer whose removal leaves a gesture without two training
     recordings keeps that gesture's recordings in training only for the other folds; such a
-    fold is skipped."""
+    fold is skipped. With ``decision``, each fold also trains a decision layer on its
+    training wearers alone (:func:`~tandem.har.stacking.train_with_decision`)."""
     config = config or TrainingConfig()
     wearers = sorted({example.wearer for example in examples})
     labels = tuple(dict.fromkeys(example.label for example in examples))
@@ -172,11 +161,18 @@ def leave_one_wearer_out(
     folds: dict[str, dict[str, float]] = {}
     for fold, wearer in enumerate(wearers, start=1):
         training: dict[str, list[Recording]] = defaultdict(list)
+        who: dict[str, list[str]] = defaultdict(list)
         for example in examples:
             if example.wearer != wearer:
                 training[example.label].append(example.recording)
+                who[example.label].append(example.wearer)
         if all(len(training[label]) >= 2 for label in labels):
-            models = train({label: training[label] for label in labels}, config)
+            recordings = {label: training[label] for label in labels}
+            models = (
+                train(recordings, config)
+                if decision is None
+                else train_with_decision(recordings, who, config, decision)
+            )
             tested = [e for e in examples if e.wearer == wearer]
             report = evaluate(models, tested)
             predictions.extend(report.predictions)

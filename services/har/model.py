@@ -8,7 +8,8 @@ from functools import cached_property
 
 import numpy as np
 
-from .bank import WindowBank
+from .bank import PARTS, WindowBank
+from .decision import DecisionLayer
 from .errors import HarError
 from .preprocess import FEATURES, Calibration, FilterSpec
 
@@ -31,7 +32,8 @@ class GestureModel:
         duration_s: Duration of the gesture at scale 1 [s].
         mean: Expected features at the T steps, shape (T, 6) [m/s^2] (columns as
             :data:`FEATURES`).
-        covariance: Their covariances, shape (T, 6, 6) [(m/s^2)^2].
+        covariance: Their covariances, shape (T, 6, 6) [(m/s^2)^2]; block-diagonal (gravity
+            and body are modelled apart).
         threshold: Distance above which a window is not this gesture (dimensionless).
         scales: Time scales a window is compared at (1: the model's own duration).
         components: Mixture components of the gravity and of the body model.
@@ -62,6 +64,8 @@ class GestureModel:
             raise HarError(f"{where}: mean and covariance must be finite")
         if not np.allclose(covariance, covariance.transpose(0, 2, 1), atol=1e-9):
             raise HarError(f"{where}: covariances must be symmetric")
+        if np.any(covariance[:, :3, 3:] != 0.0) or np.any(covariance[:, 3:, :3] != 0.0):
+            raise HarError(f"{where}: covariances must be block-diagonal (gravity, body)")
         if np.linalg.eigvalsh(covariance).min() <= 0.0:
             raise HarError(f"{where}: covariances must be positive definite")
         if not math.isfinite(self.duration_s) or not 0.0 < self.duration_s <= 600.0:
@@ -92,6 +96,13 @@ class GestureModel:
     def log_det(self) -> float:
         """Mean log-determinant of the covariances."""
         return float(np.mean(np.linalg.slogdet(self.covariance)[1]))
+
+    @cached_property
+    def part_log_dets(self) -> tuple[float, float]:
+        """Mean log-determinants of the gravity and of the body blocks of the covariances."""
+        gravity = np.linalg.slogdet(self.covariance[:, :3, :3])[1]
+        body = np.linalg.slogdet(self.covariance[:, 3:, 3:])[1]
+        return float(np.mean(gravity)), float(np.mean(body))
 
     @cached_property
     def whitening(self) -> np.ndarray:
@@ -126,6 +137,8 @@ class ModelSet:
         metadata: Free-form provenance (training data, classes, date).
         calibration: The orientation normalisation of each stream, or None (raw sensor
             frame).
+        decision: The layer that picks the gesture from every model's distances and the
+            window cues, or None (the closest accepted model wins).
     """
 
     models: tuple[GestureModel, ...]
@@ -133,6 +146,7 @@ class ModelSet:
     filter: FilterSpec = field(default_factory=FilterSpec)
     metadata: dict[str, str] = field(default_factory=dict)
     calibration: Calibration | None = None
+    decision: DecisionLayer | None = None
 
     def __post_init__(self) -> None:
         if not self.models:
@@ -149,6 +163,20 @@ class ModelSet:
                 raise HarError(f"calibration: seconds must be in (0, 60], got {seconds}")
             if len(canonical) != 3 or not abs(math.hypot(*canonical) - 1.0) < 1e-6:
                 raise HarError(f"calibration: canonical must be a unit 3-vector, got {canonical}")
+        if self.decision is not None:
+            if self.calibration is not None:
+                raise HarError("decision: not supported with an orientation calibration")
+            if self.decision.labels != tuple(labels):
+                raise HarError(
+                    f"decision: labels {self.decision.labels} are not the models' {tuple(labels)}"
+                )
+            scales = max(len(model.scales) for model in self.models)
+            expected = len(self.models) * scales * len(PARTS)
+            if self.decision.distance_inputs != expected:
+                raise HarError(
+                    f"decision: {self.decision.distance_inputs} distance inputs; the models give "
+                    f"{expected} ({len(self.models)} models x {scales} scales x {len(PARTS)})"
+                )
         object.__setattr__(self, "models", tuple(self.models))
 
     @property

@@ -2,34 +2,45 @@
 
 It holds ``header``, a JSON document (UTF-8 bytes)::
 
-    {"format": "tandem-har-models", "version": 2, "rate_hz": 32.0,
+    {"format": "tandem-har-models", "version": 3, "rate_hz": 32.0,
      "filter": {"pass_hz": ..., "stop_hz": ..., "ripple_db": ..., "attenuation_db": ...},
      "calibration": null or {"seconds": ..., "canonical": [x, y, z]},
+     "decision": null or {"labels": [...], "cues": {"window_s": ..., "min_period_s": ...,
+                                                     "max_period_s": ...}},
      "models": [{"label": ..., "duration_s": ..., "threshold": ..., "scales": [...],
                  "components": [gravity, body]}, ...],
      "metadata": {...}}
 
-and, for the i-th model, ``mean_i`` (T, 6) and ``covariance_i`` (T, 6, 6), float64. Version 2
-added ``calibration``; older files are refused with their version.
+and, for the i-th model, ``mean_i`` (T, 6) and ``covariance_i`` (T, 6, 6), float64; with a
+decision layer, ``decision_centre`` (F,), ``decision_scale`` (F,), ``decision_coefficients``
+(labels, F) and ``decision_intercepts`` (labels,), float64. Version 2 added ``calibration``,
+version 3 ``decision``; older files are refused with their version.
 """
 
 from __future__ import annotations
 
 import json
 import zipfile
+from dataclasses import asdict
+from dataclasses import fields as dataclass_fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .cues import CueSpec
+from .decision import DecisionLayer
 from .errors import HarError, ModelFileError
 from .model import GestureModel, ModelSet
 from .preprocess import Calibration, FilterSpec
 
-__all__ = ["FORMAT", "VERSION", "load_models", "save_models"]
+__all__ = ["DECISION_ARRAYS", "FORMAT", "VERSION", "load_models", "save_models"]
 
 FORMAT = "tandem-har-models"
-VERSION = 2
+VERSION = 3
+
+DECISION_ARRAYS = ("centre", "scale", "coefficients", "intercepts")
+"""The arrays of a decision layer, each stored as ``decision_<name>``."""
 
 
 def save_models(path: str | Path, models: ModelSet) -> None:
@@ -45,6 +56,9 @@ def save_models(path: str | Path, models: ModelSet) -> None:
             "seconds": models.calibration.seconds,
             "canonical": list(models.calibration.canonical),
         },
+        "decision": None
+        if models.decision is None
+        else {"labels": list(models.decision.labels), "cues": asdict(models.decision.cues)},
         "models": [
             {
                 "label": model.label,
@@ -61,6 +75,9 @@ def save_models(path: str | Path, models: ModelSet) -> None:
     for index, model in enumerate(models.models):
         arrays[f"mean_{index}"] = model.mean
         arrays[f"covariance_{index}"] = model.covariance
+    if models.decision is not None:
+        for name in DECISION_ARRAYS:
+            arrays[f"decision_{name}"] = getattr(models.decision, name)
     with open(path, "wb") as file:
         np.savez_compressed(file, **arrays)
 
@@ -137,6 +154,31 @@ def _model_set(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> ModelSe
         FilterSpec(**{name: float(value) for name, value in spec.items()}),
         {str(key): str(value) for key, value in metadata.items()},
         calibration,
+        _decision(header["decision"], arrays),
+    )
+
+
+def _decision(entry: Any, arrays: dict[str, np.ndarray]) -> DecisionLayer | None:
+    if entry is None:
+        return None
+    if not isinstance(entry, dict) or set(entry) != {"labels", "cues"}:
+        raise ValueError("decision: expected null or the keys labels, cues")
+    labels, cue_spec = entry["labels"], entry["cues"]
+    if not isinstance(labels, list) or not all(isinstance(label, str) for label in labels):
+        raise ValueError("decision.labels: expected a list of names")
+    fields = {item.name for item in dataclass_fields(CueSpec)}
+    if not isinstance(cue_spec, dict) or set(cue_spec) != fields:
+        raise ValueError(f"decision.cues: expected the keys {', '.join(sorted(fields))}")
+    values = {}
+    for name in DECISION_ARRAYS:
+        key = f"decision_{name}"
+        if key not in arrays:
+            raise ValueError(f"decision: array {key} is missing")
+        if arrays[key].dtype != np.float64:
+            raise ValueError(f"{key}: expected float64, got {arrays[key].dtype}")
+        values[name] = arrays[key]
+    return DecisionLayer(
+        tuple(labels), **values, cues=CueSpec(**{k: float(v) for k, v in cue_spec.items()})
     )
 
 

@@ -8,6 +8,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .bank import WindowBank
+from .cues import cues
 from .errors import StreamError
 from .model import ModelSet
 from .preprocess import GravitySplitter, OrientationCalibrator
@@ -22,7 +23,8 @@ class Detection(NamedTuple):
     Attributes:
         label: Gesture label.
         confidence: ``1 - exp(-margin)`` in [0, 1), where the margin is how far the
-            model's distance lies below both its threshold and the runner-up's distance.
+            model's distance lies below both its threshold and the runner-up's distance;
+            with a decision layer, the layer's probability of the label.
         t_start: Start of the matching window [s, stream clock].
         t_end: End of the matching window [s, stream clock].
         score: The model's distance less its threshold (negative).
@@ -57,16 +59,23 @@ class Recogniser:
     models' orientation calibration, the first seconds of a stream, which set it, are
     compared once they are all in). At every
     step the models whose distance is under their threshold are accepted, and the accepted
-    model of smallest distance (the most likely one) is a candidate. A candidate is reported
-    once no closer one came for ``hold_s``, and a window overlapping a reported gesture by
-    more than ``max_overlap`` of its length is not a new gesture, so one performed gesture
-    yields one event.
+    model of smallest distance (the most likely one) is a candidate. With a decision layer,
+    once every model's window is in the stream, a step with any model accepted has as
+    candidate the label the layer finds most probable (its model's best window). A candidate
+    is reported once no better one (closer; with the layer, more probable) came for
+    ``hold_s``, and a window overlapping a reported gesture by more than ``max_overlap`` of its
+    length is not a new gesture, so one performed gesture yields one event.
 
     Args:
         models: The gestures to recognise.
         hold_s: How long a candidate must stay the closest before it is reported [s].
         max_gap_s: A longer silence between samples restarts the stream [s].
         max_overlap: Fraction of a window that may overlap the previous event.
+
+    Attributes:
+        last_scores: Each model's distance less its threshold at the last sample.
+        last_probabilities: With a decision layer, its probability of each label at the last
+            sample (empty before every model's window is in the stream).
     """
 
     def __init__(
@@ -88,7 +97,9 @@ class Recogniser:
         self.max_gap_s = max(max_gap_s, 1.5 / models.rate_hz)
         self.max_overlap = max_overlap
         self._thresholds = np.array([model.threshold for model in models.models])
-        self._history_length = models.history_length
+        self._layer = models.decision
+        self._cue_rows = 0 if self._layer is None else self._layer.cues.rows(models.rate_hz)[0]
+        self._history_length = max(models.history_length, self._cue_rows)
         self._bank = WindowBank(models.models, models.rate_hz)
         self._lengths = self._bank.lengths
         self._resampler = StreamResampler(models.rate_hz)
@@ -108,8 +119,10 @@ class Recogniser:
         self._splitter.reset()
         self._history = np.empty((0, 6))
         self._candidate: Detection | None = None
+        self._candidate_cost = math.inf
         self._last_end = -math.inf
         self.last_scores: dict[str, float] = {}
+        self.last_probabilities: dict[str, float] = {}
 
     def push(self, stamps: np.ndarray, acceleration: np.ndarray) -> Step:
         """Adds samples: stamps (N,) [s], increasing and after the previous batch, and
@@ -149,41 +162,68 @@ class Recogniser:
         history = np.concatenate((self._history, features))
         self._history = history[-self._history_length :]
         period = 1.0 / self.models.rate_hz
-        scaled = self._bank.distances(history, count)  # (count, models, scales)
+        parts = self._bank.part_distances(history, count)  # (count, models, scales, 2)
+        scaled = parts.sum(axis=3)
         scale = scaled.argmin(axis=2)
         distances = np.take_along_axis(scaled, scale[:, :, None], axis=2)[:, :, 0]
         scores = distances - self._thresholds
         windows = self._lengths[np.arange(len(self._thresholds)) * scaled.shape[2] + scale]
         self.last_scores = dict(zip(self.models.labels, scores[-1].tolist(), strict=True))
-        accepted = np.where(scores < 0.0, distances, np.inf)
-        bests = accepted.argmin(axis=1).tolist()
-        closest = accepted.min(axis=1).tolist()
+        if self._layer is None:
+            costs = np.where(scores < 0.0, distances, np.inf)
+        else:
+            costs = self._decided(history, parts, scores)
+        bests = costs.argmin(axis=1).tolist()
+        lowest = costs.min(axis=1).tolist()
         detections = []
         for row in range(count):
-            best, distance = bests[row], closest[row]
+            best, cost = bests[row], lowest[row]
             t_end = float(times[row])
-            if distance < math.inf:
+            if cost < math.inf:
                 duration = (windows[row, best] - 1) * period
                 t_start = t_end - duration
                 fresh = t_start >= self._last_end - self.max_overlap * duration
-                if fresh and (self._candidate is None or distance < self._candidate.distance):
-                    others = distances[row].copy()
-                    others[best] = math.inf
-                    second = float(others.min())
-                    margin = max(0.0, min(-float(scores[row, best]), second - distance))
+                if fresh and (self._candidate is None or cost < self._candidate_cost):
+                    if self._layer is None:
+                        others = distances[row].copy()
+                        others[best] = math.inf
+                        second = float(others.min())
+                        margin = max(0.0, min(-float(scores[row, best]), second - cost))
+                        confidence = 1.0 - math.exp(-margin)
+                    else:
+                        confidence = math.exp(-cost)
+                    self._candidate_cost = cost
                     self._candidate = Detection(
                         self.models.models[best].label,
-                        1.0 - math.exp(-margin),
+                        confidence,
                         t_start,
                         t_end,
                         float(scores[row, best]),
-                        distance,
+                        float(distances[row, best]),
                     )
             if self._candidate is not None and t_end - self._candidate.t_end >= self.hold_s:
                 detections.append(self._candidate)
                 self._last_end = self._candidate.t_end
                 self._candidate = None
         return detections
+
+    def _decided(self, history: np.ndarray, parts: np.ndarray, scores: np.ndarray) -> np.ndarray:
+        """Costs (count, models): where every window is in the stream and any model is
+        accepted, minus the layer's log-probability of each model's label; else infinite."""
+        assert self._layer is not None
+        costs = np.full(scores.shape, np.inf)
+        filled = np.isfinite(parts).all(axis=(1, 2, 3))
+        if filled.any():
+            cue_rows = cues(history, len(parts), self.models.rate_hz, self._layer.cues)
+            inputs = self._layer.inputs(parts[filled], cue_rows[filled])
+            costs[filled] = -self._layer.log_probabilities(inputs)
+        self.last_probabilities = (
+            dict(zip(self._layer.labels, np.exp(-costs[-1]).tolist(), strict=True))
+            if filled[-1]
+            else {}
+        )
+        costs[~(scores < 0.0).any(axis=1)] = np.inf
+        return costs
 
     def _checked(
         self, stamps: np.ndarray, acceleration: np.ndarray

@@ -31,6 +31,14 @@ def model(label: str = "wave", steps: int = 10, **changes) -> GestureModel:
         ({"covariance": np.zeros((9, 6, 6))}, "covariance must have shape"),
         ({"mean": np.full((10, 6), np.nan)}, "finite"),
         ({"covariance": np.tile(-np.eye(6), (10, 1, 1))}, "positive definite"),
+        (
+            {
+                "covariance": np.tile(
+                    np.eye(6) + np.eye(6, k=3) / 4 + np.eye(6, k=-3) / 4, (10, 1, 1)
+                )
+            },
+            "block-diagonal",
+        ),
         ({"threshold": float("nan")}, "threshold"),
         ({"duration_s": 0.0}, "duration_s"),
         ({"scales": (0.1,)}, "scales"),

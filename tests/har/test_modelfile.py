@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from tandem.har import ModelFileError, ModelSet, load_models, save_models
+from tandem.har.cues import CUES, CueSpec
+from tandem.har.decision import DecisionLayer
+from tandem.har.modelfile import DECISION_ARRAYS
 
 
 def test_round_trip_keeps_everything(small_models: ModelSet, tmp_path: Path) -> None:
@@ -82,8 +86,8 @@ def test_pickled_arrays_are_never_loaded(saved, tmp_path: Path) -> None:
     ("edit", "message"),
     [
         (lambda h: h.update(format="other"), "not a Tandem HAR model file"),
-        (lambda h: h.update(version=99), "version 99; this Tandem reads version 2"),
-        (lambda h: h.update(version=1), "version 1; this Tandem reads version 2"),
+        (lambda h: h.update(version=99), "version 99; this Tandem reads version 3"),
+        (lambda h: h.update(version=2), "version 2; this Tandem reads version 3"),
         (lambda h: h.pop("calibration"), "header: calibration is missing"),
         (lambda h: h.update(calibration={"seconds": 1.0}), "calibration: expected null or"),
         (
@@ -132,3 +136,64 @@ def test_header_that_is_not_json(saved, tmp_path: Path) -> None:
         np.savez(file, **content)
     with pytest.raises(ModelFileError, match="header: not JSON"):
         load_models(target)
+
+
+@pytest.fixture
+def decided(small_models: ModelSet, tmp_path: Path) -> tuple[ModelSet, Path, dict]:
+    """The small models with a decision layer (random weights), saved."""
+    inputs = len(small_models.models) * 3 * 2 + len(CUES)
+    rng = np.random.default_rng(0)
+    layer = DecisionLayer(
+        small_models.labels,
+        rng.normal(size=inputs),
+        rng.uniform(0.5, 2.0, size=inputs),
+        rng.normal(size=(len(small_models.labels), inputs)),
+        rng.normal(size=len(small_models.labels)),
+        CueSpec(window_s=3.0, max_period_s=1.5),
+    )
+    models = replace(small_models, calibration=None, decision=layer)
+    path = tmp_path / "decided.npz"
+    save_models(path, models)
+    with np.load(path) as archive:
+        header = json.loads(archive["header"].tobytes())
+    return models, path, header
+
+
+def test_round_trip_keeps_the_decision_layer(decided) -> None:
+    models, path, _ = decided
+    loaded = load_models(path).decision
+    assert loaded is not None and models.decision is not None
+    assert loaded.labels == models.decision.labels and loaded.cues == models.decision.cues
+    for name in DECISION_ARRAYS:
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(models.decision, name))
+
+
+@pytest.mark.parametrize(
+    ("edit", "arrays", "message"),
+    [
+        (lambda h: h.pop("decision"), {}, "header: decision is missing"),
+        (lambda h: h.update(decision=[]), {}, "decision: expected null or the keys"),
+        (lambda h: h["decision"].update(labels=[1, 2, 3]), {}, "decision.labels: expected"),
+        (lambda h: h["decision"]["labels"].reverse(), {}, "decision: labels"),
+        (lambda h: h["decision"]["cues"].pop("window_s"), {}, "decision.cues: expected the keys"),
+        (lambda h: h["decision"]["cues"].update(window_s=1.0), {}, "cues: need"),
+        (None, {"decision_scale": None}, "array decision_scale is missing"),
+        (None, {"decision_centre": np.zeros(24, np.float32)}, "decision_centre: expected float64"),
+        (None, {"decision_intercepts": np.zeros(2)}, r"intercepts must have shape \(3,\)"),
+        (
+            None,
+            {
+                "decision_centre": np.zeros(25),
+                "decision_scale": np.ones(25),
+                "decision_coefficients": np.zeros((3, 25)),
+            },
+            "19 distance inputs; the models give 18",
+        ),
+    ],
+)
+def test_bad_decision_layers_are_refused(decided, tmp_path: Path, edit, arrays, message) -> None:
+    _, path, header = decided
+    if edit is not None:
+        edit(header)
+    with pytest.raises(ModelFileError, match=message):
+        load_models(rewritten(path, tmp_path / "bad.npz", header, **arrays))

@@ -1,0 +1,176 @@
+"""Training of the decision layer on windows of training wearers the models had not seen.
+
+The layer must learn how the distances of an unseen person look, not those of the people the
+models were fitted to (their own distances are small). So the training wearers are split into
+``folds`` groups; for each group, models are trained on the other groups and every window of
+the group's recordings is scored with them (out-of-fold windows). The layer is fitted to those
+windows, and the final models are trained on every recording.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from sklearn.linear_model import LogisticRegression
+
+from tandem.recordings import Recording
+
+from .bank import WindowBank
+from .cues import CueSpec, cues
+from .dataset import held_still
+from .decision import DecisionLayer
+from .errors import TrainingError
+from .model import ModelSet
+from .preprocess import GravitySplitter
+from .resample import resample
+from .training import Progress, TrainingConfig, train
+
+__all__ = ["DecisionConfig", "layer_inputs", "train_with_decision", "wearer_groups"]
+
+CHUNK_ROWS = 256
+"""Windows scored per batch of array operations (bounds the memory of long recordings)."""
+
+
+@dataclass(frozen=True)
+class DecisionConfig:
+    """How the decision layer is trained (fixed a priori, not tuned on WHARF).
+
+    Attributes:
+        folds: Groups of training wearers for the out-of-fold windows.
+        stride: Every ``stride``-th window of a recording is a training example.
+        regularisation: Inverse L2 penalty of the logistic regression (scikit-learn's C).
+        cues: The window of the cues.
+    """
+
+    folds: int = 3
+    stride: int = 4
+    regularisation: float = 1.0
+    cues: CueSpec = field(default_factory=CueSpec)
+
+    def __post_init__(self) -> None:
+        if self.folds < 2 or self.stride < 1 or not self.regularisation > 0.0:
+            raise TrainingError(
+                f"decision config: need folds >= 2, stride >= 1, regularisation > 0, got {self}"
+            )
+
+
+def wearer_groups(counts: Mapping[str, int], folds: int) -> list[list[str]]:
+    """Wearers split into ``folds`` groups of about equal recordings (``counts``: wearer ->
+    recordings), the wearers with most recordings placed first, each in the smallest group."""
+    if len(counts) < folds:
+        raise TrainingError(
+            f"decision layer: {len(counts)} wearer(s) for {folds} folds; need one per fold"
+        )
+    groups: list[list[str]] = [[] for _ in range(folds)]
+    sizes = [0] * folds
+    for wearer in sorted(counts, key=lambda name: (-counts[name], name)):
+        smallest = sizes.index(min(sizes))
+        groups[smallest].append(wearer)
+        sizes[smallest] += counts[wearer]
+    return groups
+
+
+def layer_inputs(
+    models: ModelSet, recording: Recording, cue_spec: CueSpec, stride: int = 1
+) -> np.ndarray:
+    """Decision-layer inputs (W, F) of every ``stride``-th window of ``recording`` where
+    every model's window is inside it (the first such one included), as the recogniser
+    computes them when the evaluation streams the whole recording (a span in its metadata is
+    not used; a recording shorter than the longest window is held still at both ends to fill
+    one)."""
+    padded = held_still(recording, models.history_length / models.rate_hz)
+    _, acceleration = resample(padded.stamps, padded.acceleration, models.rate_hz)
+    history = GravitySplitter(models.rate_hz, models.filter).push(acceleration)
+    bank = WindowBank(models.models, models.rate_hz)
+    ends = np.arange(models.history_length - 1, len(history), stride)
+    all_cues = cues(history, len(history), models.rate_hz, cue_spec)
+    chunks = [
+        DecisionLayer.inputs(bank.part_distances_at(history, rows), all_cues[rows])
+        for rows in np.array_split(ends, max(1, len(ends) // CHUNK_ROWS))
+    ]
+    return np.vstack(chunks)
+
+
+def train_with_decision(
+    recordings: Mapping[str, Sequence[Recording]],
+    wearers: Mapping[str, Sequence[str]],
+    config: TrainingConfig | None = None,
+    decision: DecisionConfig | None = None,
+    progress: Progress | None = None,
+    metadata: Mapping[str, str] | None = None,
+) -> ModelSet:
+    """Models of every label of ``recordings`` (as :func:`~tandem.har.training.train`) and
+    a decision layer over them; ``wearers[label][i]`` is who performed
+    ``recordings[label][i]``. ``progress(done, total, what)`` is called after each step."""
+    config = config or TrainingConfig()
+    decision = decision or DecisionConfig()
+    if config.calibration_s != 0.0:
+        raise TrainingError("decision layer: orientation calibration is not supported with it")
+    for label, group in recordings.items():
+        if len(wearers.get(label, ())) != len(group):
+            raise TrainingError(f"{label}: need one wearer per recording")
+    counts = Counter(wearer for label in recordings for wearer in wearers[label])
+    groups = wearer_groups(counts, decision.folds)
+    labels = tuple(recordings)
+    examples: list[np.ndarray] = []
+    targets: list[np.ndarray] = []
+    weights: list[np.ndarray] = []
+    steps = decision.folds + 1
+    for done, group in enumerate(groups, start=1):
+        held_out = set(group)
+        inner = {
+            label: [
+                recording
+                for recording, wearer in zip(recordings[label], wearers[label], strict=True)
+                if wearer not in held_out
+            ]
+            for label in labels
+        }
+        models = train(inner, config)
+        for target, label in enumerate(labels):
+            for recording, wearer in zip(recordings[label], wearers[label], strict=True):
+                if wearer not in held_out:
+                    continue
+                rows = layer_inputs(models, recording, decision.cues, decision.stride)
+                if not len(rows):
+                    continue
+                examples.append(rows)
+                targets.append(np.full(len(rows), target))
+                weights.append(np.full(len(rows), 1.0 / len(rows)))
+        if progress is not None:
+            progress(done, steps, f"fold {done}")
+    layer = _fit_layer(labels, examples, targets, weights, decision)
+    models = train(recordings, config, metadata=metadata)
+    if progress is not None:
+        progress(steps, steps, "final models")
+    return replace(models, decision=layer)
+
+
+def _fit_layer(
+    labels: tuple[str, ...],
+    examples: list[np.ndarray],
+    targets: list[np.ndarray],
+    weights: list[np.ndarray],
+    decision: DecisionConfig,
+) -> DecisionLayer:
+    """The logistic regression over the out-of-fold windows; every recording weighs the
+    same within its label, and every label the same."""
+    inputs, target, weight = np.vstack(examples), np.concatenate(targets), np.concatenate(weights)
+    missing = [label for index, label in enumerate(labels) if not np.any(target == index)]
+    if missing:
+        raise TrainingError(f"decision layer: no out-of-fold window of {', '.join(missing)}")
+    for index in range(len(labels)):
+        weight[target == index] /= weight[target == index].sum()
+    centre = inputs.mean(axis=0)
+    scale = inputs.std(axis=0)
+    scale[scale < 1e-9] = 1.0
+    regression = LogisticRegression(
+        C=decision.regularisation, solver="newton-cholesky", max_iter=200
+    )
+    regression.fit((inputs - centre) / scale, target, sample_weight=weight * len(target))
+    return DecisionLayer(
+        labels, centre, scale, regression.coef_, regression.intercept_, decision.cues
+    )

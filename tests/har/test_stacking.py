@@ -1,0 +1,95 @@
+"""Training of the decision layer: wearer groups, out-of-fold windows, a working layer."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from tandem.har import (
+    ASSEMBLY_GESTURES,
+    Person,
+    Recogniser,
+    TrainingConfig,
+    TrainingError,
+    generate,
+    generate_stream,
+    stream_recording,
+)
+from tandem.har.bench import match_events
+from tandem.har.stacking import DecisionConfig, layer_inputs, train_with_decision, wearer_groups
+
+CONFIG = TrainingConfig(duration_fraction=1.0, min_duration_s=0.5)
+
+
+def test_wearer_groups_balance_recordings() -> None:
+    counts = {"a": 40, "b": 10, "c": 9, "d": 8, "e": 30, "f": 3}
+    groups = wearer_groups(counts, 3)
+    assert sorted(w for group in groups for w in group) == sorted(counts)
+    sizes = sorted(sum(counts[w] for w in group) for group in groups)
+    assert sizes == [30, 30, 40]
+    assert groups == wearer_groups(dict(reversed(counts.items())), 3)  # order does not matter
+    with pytest.raises(TrainingError, match="2 wearer"):
+        wearer_groups({"a": 1, "b": 2}, 3)
+
+
+def recordings(seeds: range) -> tuple[dict, dict]:
+    """Generated gestures with idle context; person ``seed % 4`` performs seed ``seed``."""
+    by_label = {
+        label: [
+            generate(label, 50.0, seed, person=Person.sample(seed % 4), context_s=(1.0, 2.0))
+            for seed in seeds
+        ]
+        for label in ASSEMBLY_GESTURES
+    }
+    wearers = {label: [f"p{seed % 4}" for seed in seeds] for label in ASSEMBLY_GESTURES}
+    return by_label, wearers
+
+
+@pytest.fixture(scope="module")
+def decided():
+    by_label, wearers = recordings(range(12))
+    return train_with_decision(by_label, wearers, CONFIG, DecisionConfig(folds=2))
+
+
+def test_the_layer_recognises_the_gestures_of_new_people(decided) -> None:
+    assert decided.decision is not None and decided.decision.labels == ASSEMBLY_GESTURES
+    # the layer decides once every model's window is in the stream: the gestures after that
+    filled_s = decided.history_length / decided.rate_hz
+    for seed in (100, 101):
+        labels = list(ASSEMBLY_GESTURES) * 2
+        recording, spans = generate_stream(labels, 50.0, seed, person=Person.sample(seed))
+        events, _ = stream_recording(Recogniser(decided), recording)
+        matched, false = match_events(spans, [(e.label, e.t_start, e.t_end) for e in events])
+        assert false == 0, (spans, events)
+        late = [index for index, span in enumerate(spans) if span.t_start >= filled_s]
+        assert len(late) >= 4 and all(matched[index] is not None for index in late)
+
+
+def test_layer_inputs_are_what_the_recogniser_sees(decided) -> None:
+    recording = generate("pick_up", 32.0, 7, context_s=(1.0, 2.0))
+    inputs = layer_inputs(decided, recording, decided.decision.cues)
+    every_other = layer_inputs(decided, recording, decided.decision.cues, stride=2)
+    np.testing.assert_array_equal(every_other, inputs[::2])
+    recogniser = Recogniser(decided)
+    for start in range(0, len(recording.stamps), 8):
+        recogniser.push(
+            recording.stamps[start : start + 8], recording.acceleration[start : start + 8]
+        )
+    expected = np.exp(decided.decision.log_probabilities(inputs[-1:])[0])
+    found = recogniser.last_probabilities
+    np.testing.assert_allclose([found[label] for label in ASSEMBLY_GESTURES], expected)
+    assert max(found, key=found.get) == "pick_up"
+
+
+def test_bad_training_requests_are_refused() -> None:
+    by_label, wearers = recordings(range(4))
+    wearers["pick_up"] = wearers["pick_up"][:-1]
+    with pytest.raises(TrainingError, match="pick_up: need one wearer per recording"):
+        train_with_decision(by_label, wearers, CONFIG)
+    with pytest.raises(TrainingError, match="orientation calibration"):
+        train_with_decision(by_label, wearers, TrainingConfig(calibration_s=1.0))
+    with pytest.raises(TrainingError, match="folds >= 2"):
+        DecisionConfig(folds=1)
+    assert Counter(w for group in wearers.values() for w in group)["p0"] == 3
