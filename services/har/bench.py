@@ -4,7 +4,8 @@
 - continuous streams of gestures with idle between them: events per gesture, false events,
   latency from the end of a gesture to its event (stream time, batches of 20 ms);
 - cost per incoming sample for the shipped 3 models and, where the WHARF data set is
-  present, for 7 models trained on it (one sample per push, and batches of 8).
+  present, for 7 models trained on it, without and with a decision layer (one sample per
+  push, and batches of 8).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from .evaluation import evaluate
 from .model import ModelSet
 from .modelfile import load_models
 from .recogniser import Recogniser
+from .stacking import train_with_decision
 from .synthetic import ASSEMBLY_GESTURES, Span, generate, generate_stream
 from .training import TrainingConfig, train
 
@@ -72,13 +74,17 @@ def run_benchmark(
         "step_ms": {"assembly_3_models": _step_cost(models, cost_samples)},
     }
     if (wharf_dir / "Walk").is_dir():
-        groups = defaultdict(list)
+        groups, wearers = defaultdict(list), defaultdict(list)
         for example in load_dataset(wharf_dir, WHARF_CLASSES):
             groups[example.label].append(example.recording)
+            wearers[example.label].append(example.wearer)
         wharf_models = train(groups, TrainingConfig())
         result["step_ms"]["wharf_7_models"] = _step_cost(wharf_models, cost_samples)
+        decided = train_with_decision(groups, wearers)
+        result["step_ms"]["wharf_7_models_decision"] = _step_cost(decided, cost_samples)
     else:
         result["step_ms"]["wharf_7_models"] = None
+        result["step_ms"]["wharf_7_models_decision"] = None
     return result
 
 

@@ -70,10 +70,13 @@ def cues(history: np.ndarray, ends: int, rate_hz: float, spec: CueSpec) -> np.nd
     start = max(0, len(history) - ends - window + 1)
     tail = history[start:]
     gravity, body = tail[:, :3], tail[:, 3:]
-    products = np.zeros((len(tail), 1 + len(lags)))
-    products[:, 0] = np.einsum("ti,ti->t", body, body)
-    for column, lag in enumerate(lags, start=1):
-        products[lag:, column] = np.einsum("ti,ti->t", body[lag:], body[:-lag])
+    # products[t, j] = b_t . b_(t - lag_j) (0 for j = 0's energy column: lag 0), rows before
+    # the tail read as zero (those pairs are outside every window anyway)
+    longest = int(lags[-1])
+    padded = np.concatenate((np.zeros((longest, 3)), body))
+    earlier = np.lib.stride_tricks.sliding_window_view(padded, longest + 1, axis=0)
+    offsets = longest - np.concatenate(([0], lags))
+    products = np.einsum("ti,tij->tj", body, earlier[:, :, offsets])
     last = np.arange(len(tail) - ends, len(tail)) + 1  # one past each window's last row
     first = np.maximum(last - window, 0)  # each window's first row (fewer rows early on)
     counts = (last - first).astype(float)

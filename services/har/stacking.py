@@ -28,7 +28,7 @@ from .preprocess import GravitySplitter
 from .resample import resample
 from .training import Progress, TrainingConfig, train
 
-__all__ = ["DecisionConfig", "layer_inputs", "train_with_decision", "wearer_groups"]
+__all__ = ["DecisionConfig", "fit_layer", "layer_inputs", "train_with_decision", "wearer_groups"]
 
 CHUNK_ROWS = 256
 """Windows scored per batch of array operations (bounds the memory of long recordings)."""
@@ -129,7 +129,12 @@ def train_with_decision(
             ]
             for label in labels
         }
-        models = train(inner, config)
+        try:
+            models = train(inner, config)
+        except TrainingError as error:
+            raise TrainingError(
+                f"decision layer, fold {done} (held out: {', '.join(group)}): {error}"
+            ) from error
         for target, label in enumerate(labels):
             for recording, wearer in zip(recordings[label], wearers[label], strict=True):
                 if wearer not in held_out:
@@ -142,26 +147,28 @@ def train_with_decision(
                 weights.append(np.full(len(rows), 1.0 / len(rows)))
         if progress is not None:
             progress(done, steps, f"fold {done}")
-    layer = _fit_layer(labels, examples, targets, weights, decision)
+    layer = fit_layer(labels, examples, targets, weights, decision)
     models = train(recordings, config, metadata=metadata)
     if progress is not None:
         progress(steps, steps, "final models")
     return replace(models, decision=layer)
 
 
-def _fit_layer(
+def fit_layer(
     labels: tuple[str, ...],
     examples: list[np.ndarray],
     targets: list[np.ndarray],
     weights: list[np.ndarray],
     decision: DecisionConfig,
 ) -> DecisionLayer:
-    """The logistic regression over the out-of-fold windows; every recording weighs the
-    same within its label, and every label the same."""
-    inputs, target, weight = np.vstack(examples), np.concatenate(targets), np.concatenate(weights)
-    missing = [label for index, label in enumerate(labels) if not np.any(target == index)]
+    """The layer fitted to windows: ``examples[i]`` (W_i, F) are the inputs of one
+    recording, ``targets[i]`` their label index (into ``labels``), ``weights[i]`` their
+    weights; weights are normalised so that every label weighs the same."""
+    present = {int(target[0]) for target in targets}
+    missing = [label for index, label in enumerate(labels) if index not in present]
     if missing:
         raise TrainingError(f"decision layer: no out-of-fold window of {', '.join(missing)}")
+    inputs, target, weight = np.vstack(examples), np.concatenate(targets), np.concatenate(weights)
     for index in range(len(labels)):
         weight[target == index] /= weight[target == index].sum()
     centre = inputs.mean(axis=0)
@@ -171,6 +178,8 @@ def _fit_layer(
         C=decision.regularisation, solver="newton-cholesky", max_iter=200
     )
     regression.fit((inputs - centre) / scale, target, sample_weight=weight * len(target))
-    return DecisionLayer(
-        labels, centre, scale, regression.coef_, regression.intercept_, decision.cues
-    )
+    coefficients, intercepts = regression.coef_, regression.intercept_
+    if len(labels) == 2:  # scikit-learn keeps one row, the logit of the second label
+        coefficients = np.vstack((-coefficients / 2.0, coefficients / 2.0))
+        intercepts = np.concatenate((-intercepts / 2.0, intercepts / 2.0))
+    return DecisionLayer(labels, centre, scale, coefficients, intercepts, decision.cues)

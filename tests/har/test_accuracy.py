@@ -20,6 +20,7 @@ from tandem.har import (
     load_dataset,
     stream_recording,
     train,
+    train_with_decision,
 )
 from tandem.har.bench import WHARF_CLASSES, match_events
 from tandem.har.defaults import CONTEXT_S, TRAINING_SEEDS
@@ -74,3 +75,18 @@ def test_wharf_unseen_volunteers_are_recognised(wharf: Path) -> None:
     assert len(tested) == 85
     # measured 0.56 (docs/har.md); chance is 1/7
     assert report.balanced_accuracy >= 0.4, report.confusion
+
+
+def test_wharf_decision_layer_recognises_unseen_volunteers(wharf: Path) -> None:
+    """The same fold with a decision layer, trained on the 15 training volunteers only."""
+    examples = load_dataset(wharf, WHARF_CLASSES)
+    unseen = {"m2", "m3"}
+    training, wearers = defaultdict(list), defaultdict(list)
+    for example in examples:
+        if example.wearer not in unseen:
+            training[example.label].append(example.recording)
+            wearers[example.label].append(example.wearer)
+    models = train_with_decision(training, wearers)
+    report = evaluate(models, [example for example in examples if example.wearer in unseen])
+    # measured 0.83 (docs/har.md)
+    assert report.balanced_accuracy >= 0.7, report.confusion

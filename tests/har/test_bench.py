@@ -18,6 +18,7 @@ def test_a_short_benchmark(tmp_path: Path) -> None:
     assert report["streams"]["gestures"] == 6
     assert report["step_ms"]["assembly_3_models"]["batch_1"] > 0.0
     assert report["step_ms"]["wharf_7_models"] is None
+    assert report["step_ms"]["wharf_7_models_decision"] is None
     text = format_report(report)
     assert "continuous streams: 6 gestures in 1 streams" in text
     assert "skipped (no WHARF data set)" in text

@@ -18,7 +18,13 @@ from tandem.har import (
     stream_recording,
 )
 from tandem.har.bench import match_events
-from tandem.har.stacking import DecisionConfig, layer_inputs, train_with_decision, wearer_groups
+from tandem.har.stacking import (
+    DecisionConfig,
+    fit_layer,
+    layer_inputs,
+    train_with_decision,
+    wearer_groups,
+)
 
 CONFIG = TrainingConfig(duration_fraction=1.0, min_duration_s=0.5)
 
@@ -93,3 +99,18 @@ def test_bad_training_requests_are_refused() -> None:
     with pytest.raises(TrainingError, match="folds >= 2"):
         DecisionConfig(folds=1)
     assert Counter(w for group in wearers.values() for w in group)["p0"] == 3
+
+
+@pytest.mark.parametrize("labels", [("a", "b"), ("a", "b", "c")])
+def test_the_fitted_layer_is_scikit_learns_regression(labels) -> None:
+    rng = np.random.default_rng(1)
+    examples = [rng.normal(size=(30, 10)) + index for index in range(len(labels)) for _ in (0, 1)]
+    targets = [np.full(30, index) for index in range(len(labels)) for _ in (0, 1)]
+    weights = [np.full(30, 1.0 / 30) for _ in targets]
+    fitted = fit_layer(labels, examples, targets, weights, DecisionConfig())
+    inputs = np.vstack(examples)
+    probabilities = np.exp(fitted.log_probabilities(inputs))
+    np.testing.assert_allclose(probabilities.sum(axis=1), 1.0)
+    assert np.mean(probabilities.argmax(axis=1) == np.concatenate(targets)) > 0.9
+    with pytest.raises(TrainingError, match="no out-of-fold window of b"):
+        fit_layer(labels, examples[:2], targets[:2], weights[:2], DecisionConfig())
