@@ -64,6 +64,19 @@ def test_generate_train_evaluate_plot(data: Path, tmp_path: Path, capsys) -> Non
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
+def test_train_with_a_decision_layer(data: Path, tmp_path: Path, capsys) -> None:
+    models = tmp_path / "decided.npz"
+    assert run("har", "train", str(data), "--out", str(models), "--decision") == 0
+    assert "training [" in capsys.readouterr().err
+    decided = load_models(models)
+    assert decided.decision is not None
+    assert decided.decision.labels == ("pick_up", "put_down", "screwing")
+    assert run("har", "evaluate", str(models), str(data), "--json") == 0
+    report = json.loads(capsys.readouterr().out)
+    assert len(report["files"]) == 18 and report["step_ms_median"] > 0.0
+
+
 def test_tools_report_bad_input_and_exit_2(data: Path, tmp_path: Path, capsys) -> None:
     bad = tmp_path / "bad.npz"
     bad.write_text("no")
