@@ -157,10 +157,10 @@ class HarService(Service):
             wearer=wearer,
             seq=self._seq,
         )
-        self.publisher.put(gesture)
         self._recent.append((time.monotonic(), gesture))
-        self.detections += 1
+        self.detections += 1  # counted before it is sent: a receiver may ask for the status
         self.last_detection = gesture
+        self.publisher.put(gesture)
         log.info(
             "%s: %s (confidence %.2f, %.2f-%.2f s)",
             wearer,
