@@ -300,7 +300,7 @@ class Message(
 
     def validate(self) -> None:
         """Checks the message as its receivers will; raises :class:`MessageError`."""
-        (_DECODERS.get(type(self)) or _decoder(type(self)))(self.encode())
+        type(self).decoder()(self.encode())
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Self:

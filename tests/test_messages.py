@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 from tandem import messages as contracts
 from tandem.messages import TOPICS, Gesture, ImuBatch, JointState, Message, MessageError
 from tandem.schema import MAX_ITEMS, field
+from tandem.schema import _plain as plain  # nested messages as maps, for msgpack-python
 
 MESSAGE_TYPES = [
     value
@@ -245,15 +246,6 @@ def _near_valid(draw: st.DrawFn, valid: Any) -> Any:
     return draw(SCALARS)
 
 
-def _plain(value: Any) -> Any:
-    """Nested messages as maps, for another msgpack implementation."""
-    if isinstance(value, Message):
-        return value.to_dict()
-    if isinstance(value, tuple | list):
-        return [_plain(item) for item in value]
-    return {key: _plain(item) for key, item in value.items()} if isinstance(value, dict) else value
-
-
 def _outcome(call: Any) -> tuple[str, Any]:
     """What a call gave (its repr tells 1 from 1.0 and tuples from lists), or its error."""
     try:
@@ -273,7 +265,7 @@ def test_validate_checks_exactly_what_decoding_checks(message_type: type[Message
     @given(instances(message_type), st.sampled_from(field_names(message_type)), st.data())
     def check(message: Message, name: str, data: st.DataObject) -> None:
         value = data.draw(st.one_of(ANY_VALUE, _near_valid(getattr(message, name))))
-        fields = message.to_dict() | {name: _plain(value)}
+        fields = message.to_dict() | {name: plain(value)}
         built = msgspec.structs.replace(message, **{name: value})
         try:
             packed = msgpack.packb(fields | {"v": 1}, use_bin_type=True)
