@@ -5,7 +5,7 @@ over the models' distances and window cues picks the gesture. A library; the Zen
 built on it."""
 
 from .bank import PARTS, WindowBank
-from .cues import CUES, CueSpec, cues
+from .cues import CUES, CueSpec, cues, cues_at
 from .dataset import Example, held_still, load_dataset, wearer_of
 from .decision import DecisionLayer
 from .defaults import DEFAULT_MODELS, train_assembly_models
@@ -91,6 +91,7 @@ __all__ = [
     "TrainingError",
     "WindowBank",
     "cues",
+    "cues_at",
     "evaluate",
     "features_of",
     "fit_mixture",

@@ -48,6 +48,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     crossval.add_argument("data", help="folder with one sub-folder of recordings per gesture")
     _data_options(crossval)
     crossval.add_argument("--json", action="store_true", help="print JSON")
+    crossval.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="folds run at once, in that many processes of one thread each (default: 1)",
+    )
     crossval.set_defaults(handler=_crossval)
 
     plot = commands.add_parser("plot", help="draw expected curves with one-sigma bands")
@@ -161,7 +167,9 @@ def _crossval(arguments: argparse.Namespace) -> int:
             rate_hz=arguments.rate, seed=arguments.seed, calibration_s=arguments.calibration
         )
         decision = DecisionConfig() if arguments.decision else None
-        report = leave_one_wearer_out(examples, config, ProgressBar("folds"), decision)
+        report = leave_one_wearer_out(
+            examples, config, ProgressBar("folds"), decision, arguments.jobs
+        )
     except HarError as error:
         print(f"tandem har crossval: {error}", file=sys.stderr)
         return ERROR

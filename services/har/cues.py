@@ -1,8 +1,11 @@
 """Window cues: posture, motion energy and cadence of the last seconds of a feature stream.
 
 The GMR curves compare a window with a pattern in time; periodic activities (walking, climbing
-stairs) have a random phase and flat curves, and differ mostly in cadence. These cues describe
-a window without time alignment, for the decision layer (:mod:`tandem.har.decision`).
+stairs) have a random phase and flat curves, and differ mostly in cadence and in how the wrist
+moves along and across gravity. These cues describe a window without time alignment, for the
+decision layer (:mod:`tandem.har.decision`). Every cue is independent of how the sensor sits
+on the wrist (the vertical is each row's gravity direction): the posture itself is in the
+models' gravity distances.
 """
 
 from __future__ import annotations
@@ -14,15 +17,29 @@ import numpy as np
 
 from .errors import HarError
 
-__all__ = ["CUES", "CueSpec", "cues"]
+__all__ = ["CUES", "CueSpec", "cues", "cues_at"]
 
-CUES = ("gravity_x", "gravity_y", "gravity_z", "log_energy", "cadence_hz", "periodicity")
-"""Cue columns: mean gravity [m/s^2]; log of the mean squared body acceleration
-[log (m/s^2)^2]; the rate of the strongest body-acceleration period [Hz]; its normalised
-autocorrelation (1: perfectly periodic)."""
+CUES = (
+    "log_energy",
+    "cadence_hz",
+    "periodicity",
+    "log_vertical_energy",
+    "log_horizontal_energy",
+    "vertical_cadence_hz",
+    "vertical_periodicity",
+    "gravity_spread",
+    "tilt_change_rad",
+)
+"""Cue columns: log of the mean squared body acceleration [log (m/s^2)^2]; the rate of its
+strongest period [Hz] and its normalised autocorrelation
+(1: perfectly periodic); the same log energy along gravity (vertical) and across it
+(horizontal); the rate and autocorrelation of the vertical body acceleration's strongest
+period; the spread of the gravity direction, 1 - |mean unit gravity| (0: the forearm keeps its
+orientation); the angle between the gravity directions of the window's first and last quarter
+[rad] (a change of posture)."""
 
 ENERGY_FLOOR = 1e-3
-"""Added to the mean squared body acceleration before the logarithm [(m/s^2)^2]."""
+"""Added to a mean squared body acceleration before the logarithm [(m/s^2)^2]."""
 
 
 @dataclass(frozen=True)
@@ -61,38 +78,80 @@ class CueSpec:
 
 def cues(history: np.ndarray, ends: int, rate_hz: float, spec: CueSpec) -> np.ndarray:
     """The cues (:data:`CUES`) of the windows ending at each of the last ``ends`` rows of
-    ``history`` (features (N, 6) at ``rate_hz`` [Hz], gravity then body), shape (ends, 6).
+    ``history`` (features (N, 6) at ``rate_hz`` [Hz], gravity then body), shape
+    (ends, len(CUES))."""
+    return cues_at(history, np.arange(len(history) - ends, len(history)), rate_hz, spec)
+
+
+def cues_at(history: np.ndarray, end_rows: np.ndarray, rate_hz: float, spec: CueSpec) -> np.ndarray:
+    """The cues of the windows ending at rows ``end_rows`` (E,) of ``history``, increasing,
+    shape (E, len(CUES)).
 
     The autocorrelation at lag k is the sum over the window of b_t . b_(t-k) (both rows in
-    the window) over the window's sum of |b_t|^2.
+    the window) over the window's sum of |b_t|^2; the vertical one uses v_t = b_t . u_t, u_t
+    the unit gravity of row t.
     """
     window, lags = spec.rows(rate_hz)
-    start = max(0, len(history) - ends - window + 1)
-    tail = history[start:]
+    end_rows = np.asarray(end_rows, dtype=int)
+    if not len(end_rows):
+        return np.empty((0, len(CUES)))
+    start = max(0, int(end_rows[0]) - window + 1)
+    tail = history[start : int(end_rows[-1]) + 1]
     gravity, body = tail[:, :3], tail[:, 3:]
-    # products[t, j] = b_t . b_(t - lag_j) (0 for j = 0's energy column: lag 0), rows before
-    # the tail read as zero (those pairs are outside every window anyway)
+    up = gravity / np.maximum(np.linalg.norm(gravity, axis=1), 1e-9)[:, None]
+    vertical = np.einsum("ti,ti->t", body, up)
+    # products[t, j] = x_t . x_(t - lag_j), lag 0 first; rows before the tail read as zero
+    # (those pairs are outside every window anyway)
     longest = int(lags[-1])
-    padded = np.concatenate((np.zeros((longest, 3)), body))
-    earlier = np.lib.stride_tricks.sliding_window_view(padded, longest + 1, axis=0)
     offsets = longest - np.concatenate(([0], lags))
-    products = np.einsum("ti,tij->tj", body, earlier[:, :, offsets])
-    last = np.arange(len(tail) - ends, len(tail)) + 1  # one past each window's last row
+    channels = np.column_stack((body, vertical))
+    padded = np.concatenate((np.zeros((longest, 4)), channels))
+    earlier = np.lib.stride_tricks.sliding_window_view(padded, longest + 1, axis=0)[:, :, offsets]
+    body_products = np.einsum("ti,tij->tj", body, earlier[:, :3])
+    vertical_products = vertical[:, None] * earlier[:, 3]
+    last = end_rows - start + 1  # one past each window's last row
     first = np.maximum(last - window, 0)  # each window's first row (fewer rows early on)
     counts = (last - first).astype(float)
-    energy = _window_sums(products[:, :1], first, last)[:, 0]
-    lagged = _window_sums(products[:, 1:], first[:, None] + lags[None], last[:, None])
-    correlation = lagged / np.maximum(energy, 1e-12)[:, None]
-    strongest = correlation.argmax(axis=1)
-    mean_gravity = _window_sums(gravity, first, last) / counts[:, None]
+    quarter = np.maximum((last - first) // 4, 1)
+    sums = _window_sums(
+        np.column_stack((up, body_products[:, 0], vertical_products[:, 0])), first, last
+    )
+    spread = 1.0 - np.linalg.norm(sums[:, :3], axis=1) / counts
+    energy, vertical_energy = sums[:, 3], sums[:, 4]
+    cadence, periodicity = _strongest_period(body_products[:, 1:], energy, first, last, lags)
+    vertical_cadence, vertical_periodicity = _strongest_period(
+        vertical_products[:, 1:], vertical_energy, first, last, lags
+    )
+    early = _window_sums(up, first, first + quarter)
+    late = _window_sums(up, last - quarter, last)
+    # the angle as atan2(|a x b|, a . b): accurate near 0, where arccos is not
+    tilt = np.arctan2(
+        np.linalg.norm(np.cross(early, late), axis=1), np.einsum("ei,ei->e", early, late)
+    )
     return np.column_stack(
         (
-            mean_gravity,
             np.log(energy / counts + ENERGY_FLOOR),
-            rate_hz / lags[strongest],
-            correlation[np.arange(ends), strongest],
+            rate_hz / cadence,
+            periodicity,
+            np.log(vertical_energy / counts + ENERGY_FLOOR),
+            np.log(np.maximum(energy - vertical_energy, 0.0) / counts + ENERGY_FLOOR),
+            rate_hz / vertical_cadence,
+            vertical_periodicity,
+            spread,
+            tilt,
         )
     )
+
+
+def _strongest_period(
+    lagged: np.ndarray, energy: np.ndarray, first: np.ndarray, last: np.ndarray, lags: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The lag [rows] of the largest normalised autocorrelation of each window, and that
+    autocorrelation, from the lagged products (N, lags) and the windows' energies (E,)."""
+    sums = _window_sums(lagged, first[:, None] + lags[None], last[:, None])
+    correlation = sums / np.maximum(energy, 1e-12)[:, None]
+    strongest = correlation.argmax(axis=1)
+    return lags[strongest], correlation[np.arange(len(energy)), strongest]
 
 
 def _window_sums(values: np.ndarray, first: np.ndarray, last: np.ndarray) -> np.ndarray:

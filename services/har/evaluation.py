@@ -2,18 +2,22 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import time
 from collections import defaultdict
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from tandem.recordings import Recording
 
 from .dataset import Example, held_still
+from .errors import HarError
 from .model import ModelSet
 from .recogniser import Detection, Recogniser
 from .stacking import DecisionConfig, train_with_decision
@@ -147,46 +151,99 @@ def leave_one_wearer_out(
     config: TrainingConfig | None = None,
     progress: Callable[[int, int, str], None] | None = None,
     decision: DecisionConfig | None = None,
+    jobs: int = 1,
 ) -> EvaluationReport:
     """Trains without each wearer in turn and evaluates on that wearer's recordings only; the
     report pools every fold. A wearer whose removal leaves a gesture without two training
     recordings keeps that gesture's recordings in training only for the other folds; such a
     fold is skipped. With ``decision``, each fold also trains a decision layer on its
-    training wearers alone (:func:`~tandem.har.stacking.train_with_decision`)."""
+    training wearers alone (:func:`~tandem.har.stacking.train_with_decision`). With ``jobs``
+    above 1, that many processes run the folds, each with one BLAS/OpenMP thread; the result
+    is the same."""
+    if not 1 <= jobs <= 64:
+        raise HarError(f"jobs: must be in [1, 64], got {jobs}")
     config = config or TrainingConfig()
     wearers = sorted({example.wearer for example in examples})
     labels = tuple(dict.fromkeys(example.label for example in examples))
-    predictions: list[FilePrediction] = []
-    costs = []
-    folds: dict[str, dict[str, float]] = {}
-    for fold, wearer in enumerate(wearers, start=1):
-        training: dict[str, list[Recording]] = defaultdict(list)
-        who: dict[str, list[str]] = defaultdict(list)
-        for example in examples:
-            if example.wearer != wearer:
-                training[example.label].append(example.recording)
-                who[example.label].append(example.wearer)
-        if all(len(training[label]) >= 2 for label in labels):
-            recordings = {label: training[label] for label in labels}
-            models = (
-                train(recordings, config)
-                if decision is None
-                else train_with_decision(recordings, who, config, decision)
-            )
-            tested = [e for e in examples if e.wearer == wearer]
-            report = evaluate(models, tested)
-            predictions.extend(report.predictions)
-            costs.append(report.step_ms_median)
-            folds[wearer] = {
-                "files": len(tested),
-                "accuracy": report.accuracy,
-                "balanced_accuracy": report.balanced_accuracy,
-                "step_ms_median": report.step_ms_median,
+    outcomes: dict[str, EvaluationReport | None] = {}
+    if jobs == 1:
+        for wearer in wearers:
+            outcomes[wearer] = _run_fold(examples, wearer, labels, config, decision)
+            if progress is not None:
+                progress(len(outcomes), len(wearers), wearer)
+    else:
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(
+            min(jobs, len(wearers)), context, _start_worker, (tuple(examples),)
+        ) as pool:
+            pending = {
+                pool.submit(_worker_fold, wearer, labels, config, decision): wearer
+                for wearer in wearers
             }
-        if progress is not None:
-            progress(fold, len(wearers), wearer)
+            for future in as_completed(pending):
+                outcomes[pending[future]] = future.result()
+                if progress is not None:
+                    progress(len(outcomes), len(wearers), pending[future])
+    done = [(wearer, outcomes[wearer]) for wearer in wearers if outcomes[wearer] is not None]
+    predictions = [p for _, outcome in done for p in outcome.predictions]
+    costs = [outcome.step_ms_median for _, outcome in done]
+    folds = {
+        wearer: {
+            "files": len(outcome.predictions),
+            "accuracy": outcome.accuracy,
+            "balanced_accuracy": outcome.balanced_accuracy,
+            "step_ms_median": outcome.step_ms_median,
+        }
+        for wearer, outcome in done
+    }
     report = score(predictions, labels, float(np.median(costs)) if costs else 0.0)
     return replace(report, folds=folds)
+
+
+def _run_fold(
+    examples: Sequence[Example],
+    wearer: str,
+    labels: tuple[str, ...],
+    config: TrainingConfig,
+    decision: DecisionConfig | None,
+) -> EvaluationReport | None:
+    """Trains without ``wearer`` and evaluates on their recordings; None when a label would
+    have fewer than two training recordings."""
+    training: dict[str, list[Recording]] = defaultdict(list)
+    who: dict[str, list[str]] = defaultdict(list)
+    for example in examples:
+        if example.wearer != wearer:
+            training[example.label].append(example.recording)
+            who[example.label].append(example.wearer)
+    if not all(len(training[label]) >= 2 for label in labels):
+        return None
+    recordings = {label: training[label] for label in labels}
+    models = (
+        train(recordings, config)
+        if decision is None
+        else train_with_decision(recordings, who, config, decision)
+    )
+    return evaluate(models, [e for e in examples if e.wearer == wearer])
+
+
+_worker_examples: tuple[Example, ...] = ()
+
+
+def _start_worker(examples: tuple[Example, ...]) -> None:
+    """Keeps the examples in a fold worker, limited to one BLAS/OpenMP thread (two folds
+    with a thread per core each oversubscribe the machine)."""
+    global _worker_examples
+    _worker_examples = examples
+    threadpool_limits(1)
+
+
+def _worker_fold(
+    wearer: str,
+    labels: tuple[str, ...],
+    config: TrainingConfig,
+    decision: DecisionConfig | None,
+) -> EvaluationReport | None:
+    return _run_fold(_worker_examples, wearer, labels, config, decision)
 
 
 def score(

@@ -2,11 +2,11 @@
 
 It holds ``header``, a JSON document (UTF-8 bytes)::
 
-    {"format": "tandem-har-models", "version": 3, "rate_hz": 32.0,
+    {"format": "tandem-har-models", "version": 4, "rate_hz": 32.0,
      "filter": {"pass_hz": ..., "stop_hz": ..., "ripple_db": ..., "attenuation_db": ...},
      "calibration": null or {"seconds": ..., "canonical": [x, y, z]},
-     "decision": null or {"labels": [...], "cues": {"window_s": ..., "min_period_s": ...,
-                                                     "max_period_s": ...}},
+     "decision": null or {"labels": [...], "cue_names": [...],
+                          "cues": {"window_s": ..., "min_period_s": ..., "max_period_s": ...}},
      "models": [{"label": ..., "duration_s": ..., "threshold": ..., "scales": [...],
                  "components": [gravity, body]}, ...],
      "metadata": {...}}
@@ -14,7 +14,9 @@ It holds ``header``, a JSON document (UTF-8 bytes)::
 and, for the i-th model, ``mean_i`` (T, 6) and ``covariance_i`` (T, 6, 6), float64; with a
 decision layer, ``decision_centre`` (F,), ``decision_scale`` (F,), ``decision_coefficients``
 (labels, F) and ``decision_intercepts`` (labels,), float64. Version 2 added ``calibration``,
-version 3 ``decision``; older files are refused with their version.
+version 3 ``decision``, version 4 the layer's ``cue_names`` (the cues changed: none depends on
+how the sensor sits); older files are refused with their version. ``cue_names`` must be the
+cues this Tandem computes (:data:`~tandem.har.cues.CUES`), in order.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from .cues import CueSpec
+from .cues import CUES, CueSpec
 from .decision import DecisionLayer
 from .errors import HarError, ModelFileError
 from .model import GestureModel, ModelSet
@@ -37,7 +39,7 @@ from .preprocess import Calibration, FilterSpec
 __all__ = ["DECISION_ARRAYS", "FORMAT", "VERSION", "load_models", "save_models"]
 
 FORMAT = "tandem-har-models"
-VERSION = 3
+VERSION = 4
 
 DECISION_ARRAYS = ("centre", "scale", "coefficients", "intercepts")
 """The arrays of a decision layer, each stored as ``decision_<name>``."""
@@ -58,7 +60,11 @@ def save_models(path: str | Path, models: ModelSet) -> None:
         },
         "decision": None
         if models.decision is None
-        else {"labels": list(models.decision.labels), "cues": asdict(models.decision.cues)},
+        else {
+            "labels": list(models.decision.labels),
+            "cue_names": list(CUES),
+            "cues": asdict(models.decision.cues),
+        },
         "models": [
             {
                 "label": model.label,
@@ -161,11 +167,15 @@ def _model_set(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> ModelSe
 def _decision(entry: Any, arrays: dict[str, np.ndarray]) -> DecisionLayer | None:
     if entry is None:
         return None
-    if not isinstance(entry, dict) or set(entry) != {"labels", "cues"}:
-        raise ValueError("decision: expected null or the keys labels, cues")
+    if not isinstance(entry, dict) or set(entry) != {"labels", "cue_names", "cues"}:
+        raise ValueError("decision: expected null or the keys labels, cue_names, cues")
     labels, cue_spec = entry["labels"], entry["cues"]
     if not isinstance(labels, list) or not all(isinstance(label, str) for label in labels):
         raise ValueError("decision.labels: expected a list of names")
+    if entry["cue_names"] != list(CUES):
+        raise ValueError(
+            f"decision.cue_names: {entry['cue_names']!r}; this Tandem computes {list(CUES)}"
+        )
     fields = {item.name for item in dataclass_fields(CueSpec)}
     if not isinstance(cue_spec, dict) or set(cue_spec) != fields:
         raise ValueError(f"decision.cues: expected the keys {', '.join(sorted(fields))}")

@@ -8,7 +8,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .bank import WindowBank
-from .cues import cues
+from .cues import cues_at
 from .errors import StreamError
 from .model import ModelSet
 from .preprocess import GravitySplitter, OrientationCalibrator
@@ -75,7 +75,8 @@ class Recogniser:
     Attributes:
         last_scores: Each model's distance less its threshold at the last sample.
         last_probabilities: With a decision layer, its probability of each label at the last
-            sample (empty before every model's window is in the stream).
+            sample (empty where it was not asked: before every model's window is in the
+            stream, or with no model accepted).
     """
 
     def __init__(
@@ -209,20 +210,22 @@ class Recogniser:
 
     def _decided(self, history: np.ndarray, parts: np.ndarray, scores: np.ndarray) -> np.ndarray:
         """Costs (count, models): where every window is in the stream and any model is
-        accepted, minus the layer's log-probability of each model's label; else infinite."""
+        accepted, minus the layer's log-probability of each model's label; else infinite
+        (the cues and the layer are computed only there)."""
         assert self._layer is not None
         costs = np.full(scores.shape, np.inf)
-        filled = np.isfinite(parts).all(axis=(1, 2, 3))
-        if filled.any():
-            cue_rows = cues(history, len(parts), self.models.rate_hz, self._layer.cues)
-            inputs = self._layer.inputs(parts[filled], cue_rows[filled])
-            costs[filled] = -self._layer.log_probabilities(inputs)
-        self.last_probabilities = (
-            dict(zip(self._layer.labels, np.exp(-costs[-1]).tolist(), strict=True))
-            if filled[-1]
-            else {}
-        )
-        costs[~(scores < 0.0).any(axis=1)] = np.inf
+        asked = np.flatnonzero(np.isfinite(parts).all(axis=(1, 2, 3)) & (scores < 0.0).any(axis=1))
+        self.last_probabilities = {}
+        if len(asked):
+            end_rows = len(history) - len(parts) + asked
+            cue_rows = cues_at(history, end_rows, self.models.rate_hz, self._layer.cues)
+            costs[asked] = -self._layer.log_probabilities(
+                self._layer.inputs(parts[asked], cue_rows)
+            )
+            if asked[-1] == len(parts) - 1:
+                self.last_probabilities = dict(
+                    zip(self._layer.labels, np.exp(-costs[-1]).tolist(), strict=True)
+                )
         return costs
 
     def _checked(

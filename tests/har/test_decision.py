@@ -13,9 +13,11 @@ from tandem.har.decision import DecisionLayer
 from tandem.recordings import Recording
 
 RATE_HZ = 20.0
+WIDTH = len(CUES) + 4
+"""Inputs of the layers below: four distances and the cues."""
 
 
-def layer(labels=("near", "far"), inputs: int = 10, intercepts=(0.0, 0.0)) -> DecisionLayer:
+def layer(labels=("near", "far"), inputs: int = WIDTH, intercepts=(0.0, 0.0)) -> DecisionLayer:
     """A layer that ignores its inputs: the probabilities are the softmax of ``intercepts``."""
     return DecisionLayer(
         tuple(labels),
@@ -33,7 +35,7 @@ def gesture(label: str, offset: float, threshold: float) -> GestureModel:
 
 def test_probabilities_are_those_of_scikit_learn() -> None:
     rng = np.random.default_rng(0)
-    inputs = rng.normal(size=(300, 9)) * 3.0 + 1.0
+    inputs = rng.normal(size=(300, WIDTH)) * 3.0 + 1.0
     target = (inputs[:, 0] + inputs[:, 1] > 2.0).astype(int) + (inputs[:, 2] > 1.0)
     centre, scale = inputs.mean(axis=0), inputs.std(axis=0)
     regression = LogisticRegression().fit((inputs - centre) / scale, target)
@@ -55,19 +57,19 @@ def test_inputs_are_compressed_distances_then_cues() -> None:
     [
         ({"labels": ("near",)}, "at least two unique"),
         ({"labels": ("near", "near")}, "at least two unique"),
-        ({"centre": np.zeros(9)}, r"scale must have shape \(9,\)"),
-        ({"centre": np.zeros(5), "scale": np.ones(5)}, "F > 6 inputs"),
-        ({"coefficients": np.zeros((3, 10))}, r"coefficients must have shape \(2, 10\)"),
+        ({"centre": np.zeros(WIDTH - 1)}, rf"scale must have shape \({WIDTH - 1},\)"),
+        ({"centre": np.zeros(5), "scale": np.ones(5)}, f"F > {len(CUES)} inputs"),
+        ({"coefficients": np.zeros((3, WIDTH))}, rf"coefficients must have shape \(2, {WIDTH}\)"),
         ({"intercepts": np.array([0.0, np.nan])}, "intercepts must be finite"),
-        ({"scale": np.zeros(10)}, "scale must be positive"),
+        ({"scale": np.zeros(WIDTH)}, "scale must be positive"),
     ],
 )
 def test_bad_layers_are_refused_naming_the_field(changes, message) -> None:
     fields = {
         "labels": ("near", "far"),
-        "centre": np.zeros(10),
-        "scale": np.ones(10),
-        "coefficients": np.zeros((2, 10)),
+        "centre": np.zeros(WIDTH),
+        "scale": np.ones(WIDTH),
+        "coefficients": np.zeros((2, WIDTH)),
         "intercepts": np.zeros(2),
     }
     fields.update(changes)
@@ -80,7 +82,7 @@ def test_a_model_set_refuses_a_layer_that_does_not_fit_its_models() -> None:
     with pytest.raises(HarError, match="labels"):
         ModelSet(models, RATE_HZ, decision=layer(labels=("far", "near")))
     with pytest.raises(HarError, match=r"8 distance inputs; the models give 4"):
-        ModelSet(models, RATE_HZ, decision=layer(inputs=14))
+        ModelSet(models, RATE_HZ, decision=layer(inputs=len(CUES) + 8))
 
 
 def test_bank_parts_are_the_gravity_and_body_distances() -> None:
@@ -123,11 +125,13 @@ def test_the_layer_picks_the_label_not_the_closest_model() -> None:
 def test_batching_does_not_change_the_layers_events() -> None:
     rng = np.random.default_rng(5)
     models = (gesture("near", 0.3, 50.0), gesture("far", 1.0, 100.0))
-    weights = rng.normal(size=(2, 10))
+    weights = rng.normal(size=(2, WIDTH))
     decided = ModelSet(
         models,
         RATE_HZ,
-        decision=DecisionLayer(("near", "far"), np.zeros(10), np.ones(10), weights, np.zeros(2)),
+        decision=DecisionLayer(
+            ("near", "far"), np.zeros(WIDTH), np.ones(WIDTH), weights, np.zeros(2)
+        ),
     )
     stamps = np.arange(400) / RATE_HZ
     acceleration = rng.normal(scale=0.5, size=(400, 3)) + np.array([0.0, 0.0, 9.8])

@@ -86,8 +86,8 @@ def test_pickled_arrays_are_never_loaded(saved, tmp_path: Path) -> None:
     ("edit", "message"),
     [
         (lambda h: h.update(format="other"), "not a Tandem HAR model file"),
-        (lambda h: h.update(version=99), "version 99; this Tandem reads version 3"),
-        (lambda h: h.update(version=2), "version 2; this Tandem reads version 3"),
+        (lambda h: h.update(version=99), "version 99; this Tandem reads version 4"),
+        (lambda h: h.update(version=3), "version 3; this Tandem reads version 4"),
         (lambda h: h.pop("calibration"), "header: calibration is missing"),
         (lambda h: h.update(calibration={"seconds": 1.0}), "calibration: expected null or"),
         (
@@ -176,6 +176,12 @@ def test_round_trip_keeps_the_decision_layer(decided) -> None:
         (lambda h: h["decision"].update(labels=[1, 2, 3]), {}, "decision.labels: expected"),
         (lambda h: h["decision"]["labels"].reverse(), {}, "decision: labels"),
         (lambda h: h["decision"]["cues"].pop("window_s"), {}, "decision.cues: expected the keys"),
+        (lambda h: h["decision"].pop("cue_names"), {}, "decision: expected null or the keys"),
+        (
+            lambda h: h["decision"]["cue_names"].insert(0, "gravity_x"),
+            {},
+            r"decision.cue_names: \['gravity_x', 'log_energy',.*this Tandem computes",
+        ),
         (lambda h: h["decision"]["cues"].update(window_s=1.0), {}, "cues: need"),
         (None, {"decision_scale": None}, "array decision_scale is missing"),
         (None, {"decision_centre": np.zeros(24, np.float32)}, "decision_centre: expected float64"),
@@ -183,9 +189,9 @@ def test_round_trip_keeps_the_decision_layer(decided) -> None:
         (
             None,
             {
-                "decision_centre": np.zeros(25),
-                "decision_scale": np.ones(25),
-                "decision_coefficients": np.zeros((3, 25)),
+                "decision_centre": np.zeros(19 + len(CUES)),
+                "decision_scale": np.ones(19 + len(CUES)),
+                "decision_coefficients": np.zeros((3, 19 + len(CUES))),
             },
             "19 distance inputs; the models give 18",
         ),

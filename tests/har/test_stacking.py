@@ -14,6 +14,7 @@ from tandem.har import (
     TrainingConfig,
     TrainingError,
     generate,
+    generate_idle,
     generate_stream,
     stream_recording,
 )
@@ -74,19 +75,25 @@ def test_the_layer_recognises_the_gestures_of_new_people(decided) -> None:
 
 
 def test_layer_inputs_are_what_the_recogniser_sees(decided) -> None:
-    recording = generate("pick_up", 32.0, 7, context_s=(1.0, 2.0))
+    recording = generate("pick_up", 32.0, 7, context_s=(1.0, 2.0))  # at the models' rate
     inputs = layer_inputs(decided, recording, decided.decision.cues)
     every_other = layer_inputs(decided, recording, decided.decision.cues, stride=2)
     np.testing.assert_array_equal(every_other, inputs[::2])
     recogniser = Recogniser(decided)
-    for start in range(0, len(recording.stamps), 8):
-        recogniser.push(
-            recording.stamps[start : start + 8], recording.acceleration[start : start + 8]
-        )
-    expected = np.exp(decided.decision.log_probabilities(inputs[-1:])[0])
-    found = recogniser.last_probabilities
-    np.testing.assert_allclose([found[label] for label in ASSEMBLY_GESTURES], expected)
-    assert max(found, key=found.get) == "pick_up"
+    winners = []
+    for end in range(1, len(recording.stamps) + 1):  # one sample at a time
+        recogniser.push(recording.stamps[end - 1 : end], recording.acceleration[end - 1 : end])
+        found = recogniser.last_probabilities
+        if found:  # asked at the last sample, row end - 1: inputs row end - history_length
+            row = inputs[[end - decided.history_length]]
+            expected = np.exp(decided.decision.log_probabilities(row))[0]
+            np.testing.assert_allclose([found[label] for label in ASSEMBLY_GESTURES], expected)
+            winners.append(max(found, key=found.get))
+    assert len(winners) >= 3 and Counter(winners).most_common(1)[0][0] == "pick_up", winners
+    # idle motion, no model accepted: the layer is not asked
+    idle = generate_idle(4.0, 32.0, 8)
+    recogniser.push(idle.stamps + recording.stamps[-1] + 1.0 / 32.0, idle.acceleration)
+    assert min(recogniser.last_scores.values()) >= 0.0 and recogniser.last_probabilities == {}
 
 
 def test_bad_training_requests_are_refused() -> None:

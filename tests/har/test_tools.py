@@ -172,3 +172,9 @@ def test_crossval_reports_every_held_out_wearer(data: Path, capsys) -> None:
     assert all(fold["files"] == 3 for fold in report["folds"].values())
     assert sum(map(sum, report["confusion"])) == 18
     assert report["balanced_accuracy"] >= 0.6  # five people to train on
+    # two worker processes give the same folds, in the same order
+    assert run("har", "crossval", str(data), "--json", "--jobs", "2") == 0
+    parallel = json.loads(capsys.readouterr().out)
+    assert parallel["files"] == report["files"] and list(parallel["folds"]) == list(report["folds"])
+    assert run("har", "crossval", str(data), "--jobs", "0") == 2
+    assert "jobs: must be in [1, 64], got 0" in capsys.readouterr().err
