@@ -4,8 +4,8 @@
 - continuous streams of gestures with idle between them: events per gesture, false events,
   latency from the end of a gesture to its event (stream time, batches of 20 ms);
 - cost per incoming sample for the shipped 3 models and, where the WHARF data set is
-  present, for 7 models trained on it, without and with a decision layer (one sample per
-  push, and batches of 8).
+  present, for 7 models trained on it, without and with a decision layer, over a stream of
+  its trials (one sample per push, and batches of 8).
 """
 
 from __future__ import annotations
@@ -71,17 +71,22 @@ def run_benchmark(
             "confusion": [list(row) for row in report.confusion],
         },
         "streams": _streams(models, streams, first + held_out),
-        "step_ms": {"assembly_3_models": _step_cost(models, cost_samples)},
+        "step_ms": {},
     }
+    assembly_stream, _ = generate_stream(list(ASSEMBLY_GESTURES) * 4, models.rate_hz, 7, edges=True)
+    result["step_ms"]["assembly_3_models"] = _step_cost(models, assembly_stream, cost_samples)
     if (wharf_dir / "Walk").is_dir():
         groups, wearers = defaultdict(list), defaultdict(list)
         for example in load_dataset(wharf_dir, WHARF_CLASSES):
             groups[example.label].append(example.recording)
             wearers[example.label].append(example.wearer)
+        # the activities themselves, one trial of each label in turn: the layer is asked
+        trials = [trial for turn in zip(*groups.values(), strict=False) for trial in turn]
+        activity = _joined(trials)
         wharf_models = train(groups, TrainingConfig())
-        result["step_ms"]["wharf_7_models"] = _step_cost(wharf_models, cost_samples)
+        result["step_ms"]["wharf_7_models"] = _step_cost(wharf_models, activity, cost_samples)
         decided = train_with_decision(groups, wearers)
-        result["step_ms"]["wharf_7_models_decision"] = _step_cost(decided, cost_samples)
+        result["step_ms"]["wharf_7_models_decision"] = _step_cost(decided, activity, cost_samples)
     else:
         result["step_ms"]["wharf_7_models"] = None
         result["step_ms"]["wharf_7_models_decision"] = None
@@ -151,9 +156,10 @@ def _streams(models: ModelSet, count: int, first_seed: int) -> dict[str, Any]:
     }
 
 
-def _step_cost(models: ModelSet, samples: int) -> dict[str, float]:
-    """Median cost per sample [ms], pushing one sample at a time and batches of 8."""
-    recording, _ = generate_stream(list(ASSEMBLY_GESTURES) * 4, models.rate_hz, 7, edges=True)
+def _step_cost(models: ModelSet, recording: Recording, samples: int) -> dict[str, float]:
+    """Cost per sample [ms] over the first ``samples`` samples of ``recording``, pushing one
+    sample at a time and batches of 8: the median and the mean over the pushes (the layer
+    is not asked at every push, so the two differ), after the first window."""
     stamps, acceleration = recording.stamps[:samples], recording.acceleration[:samples]
     costs: dict[str, float] = {}
     for batch in (1, 8):
@@ -165,7 +171,19 @@ def _step_cost(models: ModelSet, samples: int) -> dict[str, float]:
             timings.append((time.perf_counter() - began) * 1e3 / len(stamps[start : start + batch]))
         warm = timings[models.history_length // batch :] or timings
         costs[f"batch_{batch}"] = statistics.median(warm)
+        costs[f"batch_{batch}_mean"] = statistics.fmean(warm)
     return costs
+
+
+def _joined(recordings: list[Recording]) -> Recording:
+    """One stream of ``recordings`` one after the other, each starting a sample period after
+    the previous one ends."""
+    stamps, start = [], 0.0
+    for recording in recordings:
+        period = float(np.median(np.diff(recording.stamps)))
+        stamps.append(recording.stamps - recording.stamps[0] + start)
+        start = float(stamps[-1][-1]) + period
+    return Recording(np.concatenate(stamps), np.vstack([r.acceleration for r in recordings]))
 
 
 def format_report(report: dict[str, Any]) -> str:
@@ -188,6 +206,7 @@ def format_report(report: dict[str, Any]) -> str:
         else:
             lines.append(
                 f"step cost {name}: {cost['batch_1']:.3f} ms per sample (one at a time), "
-                f"{cost['batch_8']:.3f} ms (batches of 8), medians"
+                f"{cost['batch_8']:.3f} ms (batches of 8), medians; means "
+                f"{cost['batch_1_mean']:.3f} and {cost['batch_8_mean']:.3f} ms"
             )
     return "\n".join(lines)

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from tandem.har.bench import format_report, match_events, run_benchmark
+from tandem.har.bench import _joined, format_report, match_events, run_benchmark
 from tandem.har.synthetic import Span
+from tandem.recordings import Recording
 
 
 @pytest.mark.slow
@@ -16,12 +18,21 @@ def test_a_short_benchmark(tmp_path: Path) -> None:
     assert report["synthetic"]["held_out_per_label"] == 3
     assert sum(map(sum, report["synthetic"]["confusion"])) == 9
     assert report["streams"]["gestures"] == 6
-    assert report["step_ms"]["assembly_3_models"]["batch_1"] > 0.0
+    cost = report["step_ms"]["assembly_3_models"]
+    assert cost["batch_1"] > 0.0 and cost["batch_8_mean"] > 0.0
     assert report["step_ms"]["wharf_7_models"] is None
     assert report["step_ms"]["wharf_7_models_decision"] is None
     text = format_report(report)
     assert "continuous streams: 6 gestures in 1 streams" in text
-    assert "skipped (no WHARF data set)" in text
+    assert "skipped (no WHARF data set)" in text and "medians; means" in text
+
+
+def test_trials_are_joined_into_one_stream() -> None:
+    first = Recording(np.arange(4) / 32.0 + 5.0, np.zeros((4, 3)))
+    second = Recording(np.arange(3) / 32.0, np.ones((3, 3)))
+    joined = _joined([first, second])
+    np.testing.assert_allclose(joined.stamps, np.arange(7) / 32.0)
+    np.testing.assert_array_equal(joined.acceleration[3:5], [[0, 0, 0], [1, 1, 1]])
 
 
 def test_events_are_matched_once_by_overlap() -> None:
