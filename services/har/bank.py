@@ -43,6 +43,7 @@ class WindowBank:
         self._mean = np.zeros((count, steps, 6))
         self._whitening = np.zeros((count, steps, 6, 6))
         self._steps = np.empty(count)
+        self._used = np.zeros((count, steps, 1))  # 1 on a model's steps, 0 on the padding
         self._log_det = np.empty((count, len(PARTS)))
         for pair, (model, length) in enumerate(pairs):
             position = np.linspace(0.0, length - 1.0, model.length)
@@ -52,6 +53,7 @@ class WindowBank:
             self._mean[pair, : model.length] = model.mean
             self._whitening[pair, : model.length] = model.whitening
             self._steps[pair] = model.length
+            self._used[pair, : model.length] = 1.0
             self._log_det[pair] = model.part_log_dets
             self._offsets[pair, model.length :] = -1  # padding: any valid row, weight 0
 
@@ -69,12 +71,49 @@ class WindowBank:
     def part_distances_at(self, history: np.ndarray, end_rows: np.ndarray) -> np.ndarray:
         """:meth:`part_distances` of the windows ending at rows ``end_rows`` (E,) of
         ``history``, shape (E, models, scales, 2)."""
-        ends = len(end_rows)
+        windows, valid = self._windows(history, end_rows)
+        return self._compared(windows, valid)
+
+    def turned_part_distances_at(
+        self, history: np.ndarray, end_rows: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`part_distances_at` of each window turned by the rotation that best aligns
+        its gravity with the model's expected gravity (least squares over the steps, the
+        Kabsch solution), the same rotation applied to its body acceleration: the distance
+        as if the sensor sat on the wrist as in training, whatever its mounting. Also returns
+        how far the turn moves the window's mean gravity direction [rad], (E, models,
+        scales): the part of the rotation the window fixes (a turn about gravity does not
+        change a still window)."""
+        windows, valid = self._windows(history, end_rows)
+        gravity = windows[..., :3] * self._used[None]
+        products = np.swapaxes(gravity, 2, 3) @ self._mean[None, :, :, :3]  # sum_t x_t m_t^T
+        left, _, right = np.linalg.svd(products)  # products = left diag right
+        flip = np.ones(left.shape[:-1])
+        flip[..., 2] = np.sign(np.linalg.det(left @ right))  # a rotation, not a reflection
+        # rotation^T = left diag(flip) right, applied to the rows x_t^T of both parts
+        transposed = (left * flip[..., None, :]) @ right
+        shape = windows.shape
+        turned = (windows.reshape(*shape[:2], -1, 3) @ transposed).reshape(shape)
+        before = gravity.sum(axis=2)
+        after = (before[:, :, None] @ transposed)[:, :, 0]
+        tilt = np.arctan2(
+            np.linalg.norm(np.cross(before, after), axis=2), np.einsum("epi,epi->ep", before, after)
+        )
+        return self._compared(turned, valid), tilt.reshape(len(windows), *self.shape)
+
+    def _windows(self, history: np.ndarray, end_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The windows ending at ``end_rows``, resampled to the steps, (E, pairs, steps, 6),
+        and which of them lie inside the history, (E, pairs)."""
         rows = end_rows[:, None, None] + self._offsets[None]
         valid = end_rows[:, None] - (self.lengths[None] - 1) >= 0
         rows = np.clip(rows, 0, len(history) - 1)  # invalid windows read any row
         after = np.minimum(rows + 1, len(history) - 1)
         windows = history[rows] * (1.0 - self._weights) + history[after] * self._weights
+        return windows, valid
+
+    def _compared(self, windows: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        """Part distances of windows (E, pairs, steps, 6), shape (E, models, scales, 2)."""
+        ends = len(windows)
         whitened = np.einsum("ptij,eptj->epti", self._whitening, windows - self._mean)
         squares = np.einsum("epti,epti->epi", whitened, whitened).reshape(
             ends, len(self.lengths), 2, 3

@@ -93,6 +93,11 @@ def _data_options(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="add a decision layer, trained on windows of held-out training wearers",
     )
+    parser.add_argument(
+        "--no-turned",
+        action="store_true",
+        help="with --decision: no turned layer (for a sensor mounted otherwise than in training)",
+    )
 
 
 def _classes(arguments: argparse.Namespace) -> list[str] | None:
@@ -129,7 +134,12 @@ def _train(arguments: argparse.Namespace) -> int:
         metadata = {"source": str(Path(arguments.data))}
         if arguments.decision:
             models = train_with_decision(
-                groups, wearers, config, DecisionConfig(), ProgressBar("training"), metadata
+                groups,
+                wearers,
+                config,
+                DecisionConfig(turned=not arguments.no_turned),
+                ProgressBar("training"),
+                metadata,
             )
         else:
             models = train(groups, config, ProgressBar("training"), metadata)
@@ -166,7 +176,7 @@ def _crossval(arguments: argparse.Namespace) -> int:
         config = TrainingConfig(
             rate_hz=arguments.rate, seed=arguments.seed, calibration_s=arguments.calibration
         )
-        decision = DecisionConfig() if arguments.decision else None
+        decision = DecisionConfig(turned=not arguments.no_turned) if arguments.decision else None
         report = leave_one_wearer_out(
             examples, config, ProgressBar("folds"), decision, arguments.jobs
         )

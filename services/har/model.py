@@ -139,6 +139,11 @@ class ModelSet:
             frame).
         decision: The layer that picks the gesture from every model's distances and the
             window cues, or None (the closest accepted model wins).
+        turned_decision: With ``decision``, optionally the layer asked where no model
+            accepts a window as the sensor reads it but some model accepts it turned to
+            align with the model's gravity (a sensor mounted otherwise); its inputs are the
+            turned distances (:meth:`~tandem.har.bank.WindowBank.turned_part_distances_at`)
+            and the cues.
     """
 
     models: tuple[GestureModel, ...]
@@ -147,6 +152,7 @@ class ModelSet:
     metadata: dict[str, str] = field(default_factory=dict)
     calibration: Calibration | None = None
     decision: DecisionLayer | None = None
+    turned_decision: DecisionLayer | None = None
 
     def __post_init__(self) -> None:
         if not self.models:
@@ -163,18 +169,24 @@ class ModelSet:
                 raise HarError(f"calibration: seconds must be in (0, 60], got {seconds}")
             if len(canonical) != 3 or not abs(math.hypot(*canonical) - 1.0) < 1e-6:
                 raise HarError(f"calibration: canonical must be a unit 3-vector, got {canonical}")
-        if self.decision is not None:
+        if self.turned_decision is not None:
+            if self.decision is None:
+                raise HarError("turned_decision: needs a decision layer beside it")
+            if self.turned_decision.cues != self.decision.cues:
+                raise HarError("turned_decision: its cues must be the decision layer's")
+        for name in ("decision", "turned_decision"):
+            layer = getattr(self, name)
+            if layer is None:
+                continue
             if self.calibration is not None:
-                raise HarError("decision: not supported with an orientation calibration")
-            if self.decision.labels != tuple(labels):
-                raise HarError(
-                    f"decision: labels {self.decision.labels} are not the models' {tuple(labels)}"
-                )
+                raise HarError(f"{name}: not supported with an orientation calibration")
+            if layer.labels != tuple(labels):
+                raise HarError(f"{name}: labels {layer.labels} are not the models' {tuple(labels)}")
             scales = max(len(model.scales) for model in self.models)
             expected = len(self.models) * scales * len(PARTS)
-            if self.decision.distance_inputs != expected:
+            if layer.distance_inputs != expected:
                 raise HarError(
-                    f"decision: {self.decision.distance_inputs} distance inputs; the models give "
+                    f"{name}: {layer.distance_inputs} distance inputs; the models give "
                     f"{expected} ({len(self.models)} models x {scales} scales x {len(PARTS)})"
                 )
         object.__setattr__(self, "models", tuple(self.models))

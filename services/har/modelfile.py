@@ -7,15 +7,17 @@ It holds ``header``, a JSON document (UTF-8 bytes)::
      "calibration": null or {"seconds": ..., "canonical": [x, y, z]},
      "decision": null or {"labels": [...], "cue_names": [...],
                           "cues": {"window_s": ..., "min_period_s": ..., "max_period_s": ...}},
+     "turned_decision": null or the same keys as "decision",
      "models": [{"label": ..., "duration_s": ..., "threshold": ..., "scales": [...],
                  "components": [gravity, body]}, ...],
      "metadata": {...}}
 
 and, for the i-th model, ``mean_i`` (T, 6) and ``covariance_i`` (T, 6, 6), float64; with a
 decision layer, ``decision_centre`` (F,), ``decision_scale`` (F,), ``decision_coefficients``
-(labels, F) and ``decision_intercepts`` (labels,), float64. Version 2 added ``calibration``,
-version 3 ``decision``, version 4 the layer's ``cue_names`` (the cues changed: none depends on
-how the sensor sits); older files are refused with their version. ``cue_names`` must be the
+(labels, F) and ``decision_intercepts`` (labels,), float64, and likewise ``turned_decision_*``
+for a turned layer. Version 2 added ``calibration``, version 3 ``decision``, version 4 the
+layers' ``cue_names`` (the cues changed: none depends on how the sensor sits) and
+``turned_decision``; older files are refused with their version. ``cue_names`` must be the
 cues this Tandem computes (:data:`~tandem.har.cues.CUES`), in order.
 """
 
@@ -42,7 +44,10 @@ FORMAT = "tandem-har-models"
 VERSION = 4
 
 DECISION_ARRAYS = ("centre", "scale", "coefficients", "intercepts")
-"""The arrays of a decision layer, each stored as ``decision_<name>``."""
+"""The arrays of a decision layer, each stored as ``<layer>_<name>``."""
+
+LAYERS = ("decision", "turned_decision")
+"""The decision layers of a model set, by their header key (null: none)."""
 
 
 def save_models(path: str | Path, models: ModelSet) -> None:
@@ -58,13 +63,8 @@ def save_models(path: str | Path, models: ModelSet) -> None:
             "seconds": models.calibration.seconds,
             "canonical": list(models.calibration.canonical),
         },
-        "decision": None
-        if models.decision is None
-        else {
-            "labels": list(models.decision.labels),
-            "cue_names": list(CUES),
-            "cues": asdict(models.decision.cues),
-        },
+        "decision": _layer_entry(models.decision),
+        "turned_decision": _layer_entry(models.turned_decision),
         "models": [
             {
                 "label": model.label,
@@ -81,11 +81,19 @@ def save_models(path: str | Path, models: ModelSet) -> None:
     for index, model in enumerate(models.models):
         arrays[f"mean_{index}"] = model.mean
         arrays[f"covariance_{index}"] = model.covariance
-    if models.decision is not None:
-        for name in DECISION_ARRAYS:
-            arrays[f"decision_{name}"] = getattr(models.decision, name)
+    for key in LAYERS:
+        layer = getattr(models, key)
+        if layer is not None:
+            for name in DECISION_ARRAYS:
+                arrays[f"{key}_{name}"] = getattr(layer, name)
     with open(path, "wb") as file:
         np.savez_compressed(file, **arrays)
+
+
+def _layer_entry(layer: DecisionLayer | None) -> dict[str, Any] | None:
+    if layer is None:
+        return None
+    return {"labels": list(layer.labels), "cue_names": list(CUES), "cues": asdict(layer.cues)}
 
 
 def load_models(path: str | Path) -> ModelSet:
@@ -160,33 +168,33 @@ def _model_set(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> ModelSe
         FilterSpec(**{name: float(value) for name, value in spec.items()}),
         {str(key): str(value) for key, value in metadata.items()},
         calibration,
-        _decision(header["decision"], arrays),
+        *(_decision(key, header[key], arrays) for key in LAYERS),
     )
 
 
-def _decision(entry: Any, arrays: dict[str, np.ndarray]) -> DecisionLayer | None:
+def _decision(key: str, entry: Any, arrays: dict[str, np.ndarray]) -> DecisionLayer | None:
     if entry is None:
         return None
     if not isinstance(entry, dict) or set(entry) != {"labels", "cue_names", "cues"}:
-        raise ValueError("decision: expected null or the keys labels, cue_names, cues")
+        raise ValueError(f"{key}: expected null or the keys labels, cue_names, cues")
     labels, cue_spec = entry["labels"], entry["cues"]
     if not isinstance(labels, list) or not all(isinstance(label, str) for label in labels):
-        raise ValueError("decision.labels: expected a list of names")
+        raise ValueError(f"{key}.labels: expected a list of names")
     if entry["cue_names"] != list(CUES):
         raise ValueError(
-            f"decision.cue_names: {entry['cue_names']!r}; this Tandem computes {list(CUES)}"
+            f"{key}.cue_names: {entry['cue_names']!r}; this Tandem computes {list(CUES)}"
         )
     fields = {item.name for item in dataclass_fields(CueSpec)}
     if not isinstance(cue_spec, dict) or set(cue_spec) != fields:
-        raise ValueError(f"decision.cues: expected the keys {', '.join(sorted(fields))}")
+        raise ValueError(f"{key}.cues: expected the keys {', '.join(sorted(fields))}")
     values = {}
     for name in DECISION_ARRAYS:
-        key = f"decision_{name}"
-        if key not in arrays:
-            raise ValueError(f"decision: array {key} is missing")
-        if arrays[key].dtype != np.float64:
-            raise ValueError(f"{key}: expected float64, got {arrays[key].dtype}")
-        values[name] = arrays[key]
+        stored = f"{key}_{name}"
+        if stored not in arrays:
+            raise ValueError(f"{key}: array {stored} is missing")
+        if arrays[stored].dtype != np.float64:
+            raise ValueError(f"{stored}: expected float64, got {arrays[stored].dtype}")
+        values[name] = arrays[stored]
     return DecisionLayer(
         tuple(labels), **values, cues=CueSpec(**{k: float(v) for k, v in cue_spec.items()})
     )

@@ -9,12 +9,19 @@ import numpy as np
 
 from .bank import WindowBank
 from .cues import cues_at
+from .decision import DecisionLayer
 from .errors import StreamError
 from .model import ModelSet
 from .preprocess import GravitySplitter, OrientationCalibrator
 from .resample import StreamResampler
 
-__all__ = ["Detection", "Recogniser", "Step"]
+__all__ = ["MIN_TURN_RAD", "Detection", "Recogniser", "Step"]
+
+MIN_TURN_RAD = math.radians(60.0)
+"""A window is compared turned (with a turned layer) only if the turn moves its mean gravity
+by more than this [rad]: a sensor mounted otherwise than in training, not the spread of
+postures and mountings among the training wearers (idle motion turned a little fits some
+gesture)."""
 
 
 class Detection(NamedTuple):
@@ -61,7 +68,10 @@ class Recogniser:
     step the models whose distance is under their threshold are accepted, and the accepted
     model of smallest distance (the most likely one) is a candidate. With a decision layer,
     once every model's window is in the stream, a step with any model accepted has as
-    candidate the label the layer finds most probable (its model's best window). A candidate
+    candidate the label the layer finds most probable (its model's best window); with a turned
+    layer too, a step with no model accepted but some model accepting its window turned onto
+    the model's gravity by more than :data:`MIN_TURN_RAD` (a sensor mounted otherwise) has
+    the turned layer's. A candidate
     is reported once no better one (closer; with the layer, more probable) came for
     ``hold_s``, and a window overlapping a reported gesture by more than ``max_overlap`` of its
     length is not a new gesture, so one performed gesture yields one event.
@@ -74,9 +84,9 @@ class Recogniser:
 
     Attributes:
         last_scores: Each model's distance less its threshold at the last sample.
-        last_probabilities: With a decision layer, its probability of each label at the last
-            sample (empty where it was not asked: before every model's window is in the
-            stream, or with no model accepted).
+        last_probabilities: With a decision layer, its (or the turned layer's) probability of
+            each label at the last sample (empty where neither was asked: before every
+            model's window is in the stream, or with no model accepted, even turned).
     """
 
     def __init__(
@@ -173,7 +183,7 @@ class Recogniser:
         if self._layer is None:
             costs = np.where(scores < 0.0, distances, np.inf)
         else:
-            costs = self._decided(history, parts, scores)
+            costs = self._decided(history, parts, distances, scores, windows)
         bests = costs.argmin(axis=1).tolist()
         lowest = costs.min(axis=1).tolist()
         detections = []
@@ -208,25 +218,60 @@ class Recogniser:
                 self._candidate = None
         return detections
 
-    def _decided(self, history: np.ndarray, parts: np.ndarray, scores: np.ndarray) -> np.ndarray:
+    def _decided(
+        self,
+        history: np.ndarray,
+        parts: np.ndarray,
+        distances: np.ndarray,
+        scores: np.ndarray,
+        windows: np.ndarray,
+    ) -> np.ndarray:
         """Costs (count, models): where every window is in the stream and any model is
-        accepted, minus the layer's log-probability of each model's label; else infinite
-        (the cues and the layer are computed only there)."""
+        accepted, minus the layer's log-probability of each model's label; with a turned
+        layer, where no model is accepted but one is once turned, minus the turned layer's
+        (and there ``distances``, ``scores`` and ``windows`` become the turned windows'); else
+        infinite. The cues and the layers are computed only where they are asked."""
         assert self._layer is not None
         costs = np.full(scores.shape, np.inf)
-        asked = np.flatnonzero(np.isfinite(parts).all(axis=(1, 2, 3)) & (scores < 0.0).any(axis=1))
         self.last_probabilities = {}
+        filled = np.isfinite(parts).all(axis=(1, 2, 3))
+        accepted = (scores < 0.0).any(axis=1)
+        first_row = len(history) - len(parts)
+        asked = np.flatnonzero(filled & accepted)
         if len(asked):
-            end_rows = len(history) - len(parts) + asked
-            cue_rows = cues_at(history, end_rows, self.models.rate_hz, self._layer.cues)
-            costs[asked] = -self._layer.log_probabilities(
-                self._layer.inputs(parts[asked], cue_rows)
+            costs[asked] = self._costs(self._layer, history, first_row + asked, parts[asked])
+        turned_layer = self.models.turned_decision
+        unaccepted = np.flatnonzero(filled & ~accepted)
+        if turned_layer is not None and len(unaccepted):
+            turned_parts, tilt = self._bank.turned_part_distances_at(
+                history, first_row + unaccepted
             )
-            if asked[-1] == len(parts) - 1:
-                self.last_probabilities = dict(
-                    zip(self._layer.labels, np.exp(-costs[-1]).tolist(), strict=True)
+            scaled = turned_parts.sum(axis=3)
+            scale = scaled.argmin(axis=2)
+            turned = np.take_along_axis(scaled, scale[:, :, None], axis=2)[:, :, 0]
+            tilted = np.take_along_axis(tilt, scale[:, :, None], axis=2)[:, :, 0]
+            fits = ((turned < self._thresholds) & (tilted > MIN_TURN_RAD)).any(axis=1)
+            rows = unaccepted[fits]
+            if len(rows):
+                distances[rows] = turned[fits]
+                scores[rows] = turned[fits] - self._thresholds
+                windows[rows] = self._lengths[
+                    np.arange(len(self._thresholds)) * scaled.shape[2] + scale[fits]
+                ]
+                costs[rows] = self._costs(
+                    turned_layer, history, first_row + rows, turned_parts[fits]
                 )
+        if np.isfinite(costs[-1]).any():
+            labels = self._layer.labels
+            self.last_probabilities = dict(zip(labels, np.exp(-costs[-1]).tolist(), strict=True))
         return costs
+
+    def _costs(
+        self, layer: DecisionLayer, history: np.ndarray, end_rows: np.ndarray, parts: np.ndarray
+    ) -> np.ndarray:
+        """Minus the layer's log-probabilities of the windows ending at ``end_rows``."""
+        cue_rows = cues_at(history, end_rows, self.models.rate_hz, layer.cues)
+        return -layer.log_probabilities(layer.inputs(parts, cue_rows))
 
     def _checked(
         self, stamps: np.ndarray, acceleration: np.ndarray

@@ -19,7 +19,7 @@ from sklearn.linear_model import LogisticRegression
 from tandem.recordings import Recording
 
 from .bank import WindowBank
-from .cues import CueSpec, cues
+from .cues import CueSpec, cues_at
 from .dataset import held_still
 from .decision import DecisionLayer
 from .errors import TrainingError
@@ -43,12 +43,15 @@ class DecisionConfig:
         stride: Every ``stride``-th window of a recording is a training example.
         regularisation: Inverse L2 penalty of the logistic regression (scikit-learn's C).
         cues: The window of the cues.
+        turned: Also train the turned layer (``ModelSet.turned_decision``), on the same
+            windows' turned distances.
     """
 
     folds: int = 3
     stride: int = 4
     regularisation: float = 1.0
     cues: CueSpec = field(default_factory=CueSpec)
+    turned: bool = True
 
     def __post_init__(self) -> None:
         if self.folds < 2 or self.stride < 1 or not self.regularisation > 0.0:
@@ -74,21 +77,29 @@ def wearer_groups(counts: Mapping[str, int], folds: int) -> list[list[str]]:
 
 
 def layer_inputs(
-    models: ModelSet, recording: Recording, cue_spec: CueSpec, stride: int = 1
+    models: ModelSet,
+    recording: Recording,
+    cue_spec: CueSpec,
+    stride: int = 1,
+    turned: bool = False,
 ) -> np.ndarray:
     """Decision-layer inputs (W, F) of every ``stride``-th window of ``recording`` where
     every model's window is inside it (the first such one included), as the recogniser
     computes them when the evaluation streams the whole recording (a span in its metadata is
     not used; a recording shorter than the longest window is held still at both ends to fill
-    one)."""
+    one); with ``turned``, of the turned distances (the turned layer's inputs)."""
     padded = held_still(recording, models.history_length / models.rate_hz)
     _, acceleration = resample(padded.stamps, padded.acceleration, models.rate_hz)
     history = GravitySplitter(models.rate_hz, models.filter).push(acceleration)
     bank = WindowBank(models.models, models.rate_hz)
     ends = np.arange(models.history_length - 1, len(history), stride)
-    all_cues = cues(history, len(history), models.rate_hz, cue_spec)
     chunks = [
-        DecisionLayer.inputs(bank.part_distances_at(history, rows), all_cues[rows])
+        DecisionLayer.inputs(
+            bank.turned_part_distances_at(history, rows)[0]
+            if turned
+            else bank.part_distances_at(history, rows),
+            cues_at(history, rows, models.rate_hz, cue_spec),
+        )
         for rows in np.array_split(ends, max(1, len(ends) // CHUNK_ROWS))
     ]
     return np.vstack(chunks)
@@ -104,7 +115,8 @@ def train_with_decision(
 ) -> ModelSet:
     """Models of every label of ``recordings`` (as :func:`~tandem.har.training.train`) and
     a decision layer over them; ``wearers[label][i]`` is who performed
-    ``recordings[label][i]``. ``progress(done, total, what)`` is called after each step."""
+    ``recordings[label][i]``; with ``decision.turned``, the turned layer too.
+    ``progress(done, total, what)`` is called after each step."""
     config = config or TrainingConfig()
     decision = decision or DecisionConfig()
     if config.calibration_s != 0.0:
@@ -115,7 +127,8 @@ def train_with_decision(
     counts = Counter(wearer for label in recordings for wearer in wearers[label])
     groups = wearer_groups(counts, decision.folds)
     labels = tuple(recordings)
-    examples: list[np.ndarray] = []
+    kinds = (False, True) if decision.turned else (False,)
+    examples: dict[bool, list[np.ndarray]] = {kind: [] for kind in kinds}
     targets: list[np.ndarray] = []
     weights: list[np.ndarray] = []
     steps = decision.folds + 1
@@ -139,19 +152,27 @@ def train_with_decision(
             for recording, wearer in zip(recordings[label], wearers[label], strict=True):
                 if wearer not in held_out:
                     continue
-                rows = layer_inputs(models, recording, decision.cues, decision.stride)
-                if not len(rows):
+                inputs = {
+                    kind: layer_inputs(models, recording, decision.cues, decision.stride, kind)
+                    for kind in kinds
+                }
+                count = len(inputs[False])
+                if not count:
                     continue
-                examples.append(rows)
-                targets.append(np.full(len(rows), target))
-                weights.append(np.full(len(rows), 1.0 / len(rows)))
+                for kind in kinds:
+                    examples[kind].append(inputs[kind])
+                targets.append(np.full(count, target))
+                weights.append(np.full(count, 1.0 / count))
         if progress is not None:
             progress(done, steps, f"fold {done}")
-    layer = fit_layer(labels, examples, targets, weights, decision)
+    layer = fit_layer(labels, examples[False], targets, weights, decision)
+    turned = (
+        fit_layer(labels, examples[True], targets, weights, decision) if decision.turned else None
+    )
     models = train(recordings, config, metadata=metadata)
     if progress is not None:
         progress(steps, steps, "final models")
-    return replace(models, decision=layer)
+    return replace(models, decision=layer, turned_decision=turned)
 
 
 def fit_layer(
