@@ -94,9 +94,10 @@ def _data_options(parser: argparse.ArgumentParser) -> None:
         help="add a decision layer, trained on windows of held-out training wearers",
     )
     parser.add_argument(
-        "--no-turned",
+        "--turned",
         action="store_true",
-        help="with --decision: no turned layer (for a sensor mounted otherwise than in training)",
+        help="with --decision: a turned layer too, for a sensor mounted otherwise than in "
+        "training (it also takes idle motion for gestures there)",
     )
 
 
@@ -137,7 +138,7 @@ def _train(arguments: argparse.Namespace) -> int:
                 groups,
                 wearers,
                 config,
-                DecisionConfig(turned=not arguments.no_turned),
+                DecisionConfig(turned=arguments.turned),
                 ProgressBar("training"),
                 metadata,
             )
@@ -176,7 +177,7 @@ def _crossval(arguments: argparse.Namespace) -> int:
         config = TrainingConfig(
             rate_hz=arguments.rate, seed=arguments.seed, calibration_s=arguments.calibration
         )
-        decision = DecisionConfig(turned=not arguments.no_turned) if arguments.decision else None
+        decision = DecisionConfig(turned=arguments.turned) if arguments.decision else None
         report = leave_one_wearer_out(
             examples, config, ProgressBar("folds"), decision, arguments.jobs
         )

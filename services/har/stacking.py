@@ -44,14 +44,15 @@ class DecisionConfig:
         regularisation: Inverse L2 penalty of the logistic regression (scikit-learn's C).
         cues: The window of the cues.
         turned: Also train the turned layer (``ModelSet.turned_decision``), on the same
-            windows' turned distances.
+            windows' turned distances (off by default: it recognises gestures from a sensor
+            mounted otherwise, but also takes idle motion for gestures there).
     """
 
     folds: int = 3
     stride: int = 4
     regularisation: float = 1.0
     cues: CueSpec = field(default_factory=CueSpec)
-    turned: bool = True
+    turned: bool = False
 
     def __post_init__(self) -> None:
         if self.folds < 2 or self.stride < 1 or not self.regularisation > 0.0:

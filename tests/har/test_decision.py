@@ -8,8 +8,9 @@ import pytest
 from sklearn.linear_model import LogisticRegression
 
 from tandem.har import GestureModel, HarError, ModelSet, Recogniser, WindowBank, stream_recording
-from tandem.har.cues import CUES
+from tandem.har.cues import CUES, CueSpec
 from tandem.har.decision import DecisionLayer
+from tandem.har.modelfile import DECISION_ARRAYS
 from tandem.recordings import Recording
 
 RATE_HZ = 20.0
@@ -153,3 +154,48 @@ def test_batching_does_not_change_the_layers_events() -> None:
         np.testing.assert_allclose(
             [e.confidence for e in other], [e.confidence for e in events[0]], rtol=1e-9
         )
+
+
+def rotation(angle: float, axis: tuple[float, float, float]) -> np.ndarray:
+    """Rotation matrix of ``angle`` [rad] about ``axis`` (Rodrigues)."""
+    unit = np.asarray(axis) / np.linalg.norm(axis)
+    cross = np.array([[0, -unit[2], unit[1]], [unit[2], 0, -unit[0]], [-unit[1], unit[0], 0]])
+    return np.eye(3) + np.sin(angle) * cross + (1 - np.cos(angle)) * cross @ cross
+
+
+def test_turned_distances_do_not_depend_on_the_mounting() -> None:
+    # a model whose gravity turns by a right angle over its 20 steps, with some body motion
+    angles = np.linspace(0.0, np.pi / 2, 20)
+    mean = np.zeros((20, 6))
+    mean[:, 0], mean[:, 2] = 9.8 * np.sin(angles), 9.8 * np.cos(angles)
+    mean[:, 4] = np.sin(3 * angles)
+    model = GestureModel("turn", 0.95, mean, np.tile(np.eye(6), (20, 1, 1)), 10.0)  # 20 rows
+    bank = WindowBank((model,), RATE_HZ)
+    history = mean.copy()  # the stream is the expected curve, at the model's rate
+    end = np.array([len(history) - 1])
+    assert bank.part_distances_at(history, end)[0, 0, 0] == pytest.approx([0.0, 0.0], abs=1e-9)
+    mounting = rotation(2.2, (1.0, -2.0, 0.5))
+    turned = history.copy()
+    turned[:, :3], turned[:, 3:] = history[:, :3] @ mounting.T, history[:, 3:] @ mounting.T
+    assert bank.part_distances_at(turned, end)[0, 0, 0].sum() > 100.0
+    distances, tilt = bank.turned_part_distances_at(turned, end)
+    np.testing.assert_allclose(distances[0, 0, 0], [0.0, 0.0], atol=1e-9)
+    # the turn moves the mean gravity back by the angle the mounting moved it
+    before, after = mean[:, :3].sum(axis=0), mounting @ mean[:, :3].sum(axis=0)
+    moved = np.arccos(before @ after / np.linalg.norm(before) / np.linalg.norm(after))
+    assert tilt[0, 0, 0] == pytest.approx(moved)
+    unmoved = bank.turned_part_distances_at(history, end)
+    np.testing.assert_allclose(unmoved[1], 0.0, atol=1e-6)
+
+
+def test_a_turned_layer_needs_a_layer_with_the_same_labels_and_cues() -> None:
+    models = (gesture("near", 0.3, 1.0), gesture("far", 1.0, 100.0))
+    with pytest.raises(HarError, match="turned_decision: needs a decision layer"):
+        ModelSet(models, RATE_HZ, turned_decision=layer())
+    with pytest.raises(HarError, match="turned_decision: labels"):
+        ModelSet(models, RATE_HZ, decision=layer(), turned_decision=layer(labels=("far", "near")))
+    other = DecisionLayer(
+        ("near", "far"), *(getattr(layer(), name) for name in DECISION_ARRAYS), CueSpec(6.0)
+    )
+    with pytest.raises(HarError, match="its cues must be the decision layer's"):
+        ModelSet(models, RATE_HZ, decision=layer(), turned_decision=other)

@@ -138,20 +138,28 @@ def test_header_that_is_not_json(saved, tmp_path: Path) -> None:
         load_models(target)
 
 
-@pytest.fixture
-def decided(small_models: ModelSet, tmp_path: Path) -> tuple[ModelSet, Path, dict]:
-    """The small models with a decision layer (random weights), saved."""
-    inputs = len(small_models.models) * 3 * 2 + len(CUES)
-    rng = np.random.default_rng(0)
-    layer = DecisionLayer(
-        small_models.labels,
+def random_layer(labels: tuple[str, ...], inputs: int, seed: int) -> DecisionLayer:
+    rng = np.random.default_rng(seed)
+    return DecisionLayer(
+        labels,
         rng.normal(size=inputs),
         rng.uniform(0.5, 2.0, size=inputs),
-        rng.normal(size=(len(small_models.labels), inputs)),
-        rng.normal(size=len(small_models.labels)),
+        rng.normal(size=(len(labels), inputs)),
+        rng.normal(size=len(labels)),
         CueSpec(window_s=3.0, max_period_s=1.5),
     )
-    models = replace(small_models, calibration=None, decision=layer)
+
+
+@pytest.fixture
+def decided(small_models: ModelSet, tmp_path: Path) -> tuple[ModelSet, Path, dict]:
+    """The small models with a decision layer and a turned layer (random weights), saved."""
+    inputs = len(small_models.models) * 3 * 2 + len(CUES)
+    models = replace(
+        small_models,
+        calibration=None,
+        decision=random_layer(small_models.labels, inputs, 0),
+        turned_decision=random_layer(small_models.labels, inputs, 1),
+    )
     path = tmp_path / "decided.npz"
     save_models(path, models)
     with np.load(path) as archive:
@@ -159,13 +167,20 @@ def decided(small_models: ModelSet, tmp_path: Path) -> tuple[ModelSet, Path, dic
     return models, path, header
 
 
-def test_round_trip_keeps_the_decision_layer(decided) -> None:
+def test_round_trip_keeps_the_decision_layers(decided) -> None:
     models, path, _ = decided
-    loaded = load_models(path).decision
-    assert loaded is not None and models.decision is not None
-    assert loaded.labels == models.decision.labels and loaded.cues == models.decision.cues
-    for name in DECISION_ARRAYS:
-        np.testing.assert_array_equal(getattr(loaded, name), getattr(models.decision, name))
+    loaded = load_models(path)
+    for key in ("decision", "turned_decision"):
+        layer, original = getattr(loaded, key), getattr(models, key)
+        assert layer is not None and original is not None
+        assert layer.labels == original.labels and layer.cues == original.cues
+        for name in DECISION_ARRAYS:
+            np.testing.assert_array_equal(getattr(layer, name), getattr(original, name))
+    # without a turned layer: null in the header, no arrays
+    save_models(path, replace(models, turned_decision=None))
+    with np.load(path) as archive:
+        assert not [name for name in archive.files if name.startswith("turned_")]
+    assert load_models(path).turned_decision is None
 
 
 @pytest.mark.parametrize(
@@ -184,6 +199,19 @@ def test_round_trip_keeps_the_decision_layer(decided) -> None:
         ),
         (lambda h: h["decision"]["cues"].update(window_s=1.0), {}, "cues: need"),
         (None, {"decision_scale": None}, "array decision_scale is missing"),
+        (lambda h: h.pop("turned_decision"), {}, "header: turned_decision is missing"),
+        (
+            lambda h: h["turned_decision"].update(labels="abc"),
+            {},
+            "turned_decision.labels: expected",
+        ),
+        (None, {"turned_decision_coefficients": None}, "array turned_decision_coefficients"),
+        (
+            lambda h: h["turned_decision"]["cues"].update(window_s=4.0),
+            {},
+            "turned_decision: its cues must be the decision layer's",
+        ),
+        (lambda h: h.update(decision=None), {}, "turned_decision: needs a decision layer"),
         (None, {"decision_centre": np.zeros(24, np.float32)}, "decision_centre: expected float64"),
         (None, {"decision_intercepts": np.zeros(2)}, r"intercepts must have shape \(3,\)"),
         (

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 from collections import Counter
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from tandem.har import (
     ASSEMBLY_GESTURES,
@@ -26,6 +28,7 @@ from tandem.har.stacking import (
     train_with_decision,
     wearer_groups,
 )
+from tandem.recordings import Recording
 
 CONFIG = TrainingConfig(duration_fraction=1.0, min_duration_s=0.5)
 
@@ -57,7 +60,7 @@ def recordings(seeds: range) -> tuple[dict, dict]:
 @pytest.fixture(scope="module")
 def decided():
     by_label, wearers = recordings(range(12))
-    return train_with_decision(by_label, wearers, CONFIG, DecisionConfig(folds=2))
+    return train_with_decision(by_label, wearers, CONFIG, DecisionConfig(folds=2, turned=True))
 
 
 def test_the_layer_recognises_the_gestures_of_new_people(decided) -> None:
@@ -72,6 +75,28 @@ def test_the_layer_recognises_the_gestures_of_new_people(decided) -> None:
         assert false == 0, (spans, events)
         late = [index for index, span in enumerate(spans) if span.t_start >= filled_s]
         assert len(late) >= 4 and all(matched[index] is not None for index in late)
+
+
+def test_the_turned_layer_recognises_a_sensor_mounted_otherwise(decided) -> None:
+    assert decided.turned_decision is not None
+    filled_s = decided.history_length / decided.rate_hz
+    angle, axis = 2.5, np.array([1.0, 0.0, 0.0])  # about the forearm: gravity moves 143 deg
+    mounting = Rotation.from_rotvec(angle * axis).as_matrix()
+    false_events, late_gestures, right = [], 0, 0
+    for seed in (100, 101):
+        labels = list(ASSEMBLY_GESTURES) * 2
+        recording, spans = generate_stream(labels, 50.0, seed, person=Person.sample(seed))
+        turned = Recording(recording.stamps, recording.acceleration @ mounting.T)
+        plain = replace(decided, turned_decision=None)
+        assert stream_recording(Recogniser(plain), turned)[0] == []  # no model accepts
+        events, _ = stream_recording(Recogniser(decided), turned)
+        matched, false = match_events(spans, [(e.label, e.t_start, e.t_end) for e in events])
+        late = [index for index, span in enumerate(spans) if span.t_start >= filled_s]
+        late_gestures += len(late)
+        right += sum(matched[index] is not None for index in late)
+        # idle motion turned fits some gesture too: false events (a known limit, docs/har.md)
+        false_events.append(false)
+    assert right >= late_gestures - 1, (right, late_gestures, false_events)
 
 
 def test_layer_inputs_are_what_the_recogniser_sees(decided) -> None:
