@@ -98,7 +98,7 @@ def cues_at(history: np.ndarray, end_rows: np.ndarray, rate_hz: float, spec: Cue
     start = max(0, int(end_rows[0]) - window + 1)
     tail = history[start : int(end_rows[-1]) + 1]
     gravity, body = tail[:, :3], tail[:, 3:]
-    up = gravity / np.maximum(np.linalg.norm(gravity, axis=1), 1e-9)[:, None]
+    up = gravity / np.maximum(np.sqrt(np.einsum("ti,ti->t", gravity, gravity)), 1e-9)[:, None]
     vertical = np.einsum("ti,ti->t", body, up)
     # products[t, j] = x_t . x_(t - lag_j), lag 0 first; rows before the tail read as zero
     # (those pairs are outside every window anyway)
@@ -116,7 +116,7 @@ def cues_at(history: np.ndarray, end_rows: np.ndarray, rate_hz: float, spec: Cue
     sums = _window_sums(
         np.column_stack((up, body_products[:, 0], vertical_products[:, 0])), first, last
     )
-    spread = 1.0 - np.linalg.norm(sums[:, :3], axis=1) / counts
+    spread = 1.0 - np.sqrt(np.einsum("ei,ei->e", sums[:, :3], sums[:, :3])) / counts
     energy, vertical_energy = sums[:, 3], sums[:, 4]
     cadence, periodicity = _strongest_period(body_products[:, 1:], energy, first, last, lags)
     vertical_cadence, vertical_periodicity = _strongest_period(
@@ -125,8 +125,9 @@ def cues_at(history: np.ndarray, end_rows: np.ndarray, rate_hz: float, spec: Cue
     early = _window_sums(up, first, first + quarter)
     late = _window_sums(up, last - quarter, last)
     # the angle as atan2(|a x b|, a . b): accurate near 0, where arccos is not
+    cross = early[:, [1, 2, 0]] * late[:, [2, 0, 1]] - early[:, [2, 0, 1]] * late[:, [1, 2, 0]]
     tilt = np.arctan2(
-        np.linalg.norm(np.cross(early, late), axis=1), np.einsum("ei,ei->e", early, late)
+        np.sqrt(np.einsum("ei,ei->e", cross, cross)), np.einsum("ei,ei->e", early, late)
     )
     return np.column_stack(
         (
