@@ -5,7 +5,8 @@
   latency from the end of a gesture to its event (stream time, batches of 20 ms);
 - cost per incoming sample for the shipped 3 models and, where the WHARF data set is
   present, for 7 models trained on it, without and with a decision layer, over a stream of
-  its trials (one sample per push, and batches of 8).
+  its trials, and with the turned layer over the same trials from a sensor mounted
+  otherwise (one sample per push, and batches of 8).
 """
 
 from __future__ import annotations
@@ -13,10 +14,12 @@ from __future__ import annotations
 import statistics
 import time
 from collections import defaultdict
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from tandem.recordings import Recording
 
@@ -26,7 +29,7 @@ from .evaluation import evaluate
 from .model import ModelSet
 from .modelfile import load_models
 from .recogniser import Recogniser
-from .stacking import train_with_decision
+from .stacking import DecisionConfig, train_with_decision
 from .synthetic import ASSEMBLY_GESTURES, Span, generate, generate_stream
 from .training import TrainingConfig, train
 
@@ -45,6 +48,10 @@ WHARF_CLASSES = (
     "Walk",
 )
 """The 7 gestures WHARF provides models for."""
+
+TURNED_MOUNTING_ROTVEC = (1.2092, 1.2092, 1.2092)
+"""The sensor mounted otherwise in the turned-layer cost [rad]: 120 degrees about (1, 1, 1),
+which takes x to y, y to z, z to x (standing, WHARF's volunteer f6 reads gravity about so)."""
 
 STREAM_RATE_HZ = 100.0
 BATCH_S = 0.02
@@ -85,11 +92,19 @@ def run_benchmark(
         activity = _joined(trials)
         wharf_models = train(groups, TrainingConfig())
         result["step_ms"]["wharf_7_models"] = _step_cost(wharf_models, activity, cost_samples)
-        decided = train_with_decision(groups, wearers)
-        result["step_ms"]["wharf_7_models_decision"] = _step_cost(decided, activity, cost_samples)
+        decided = train_with_decision(groups, wearers, decision=DecisionConfig(turned=True))
+        result["step_ms"]["wharf_7_models_decision"] = _step_cost(
+            replace(decided, turned_decision=None), activity, cost_samples
+        )
+        # the same trials from a sensor mounted otherwise: the turned layer decides
+        mounting = Rotation.from_rotvec(TURNED_MOUNTING_ROTVEC).as_matrix()
+        turned = Recording(activity.stamps, activity.acceleration @ mounting.T)
+        result["step_ms"]["wharf_7_models_turned_sensor"] = _step_cost(
+            decided, turned, cost_samples
+        )
     else:
-        result["step_ms"]["wharf_7_models"] = None
-        result["step_ms"]["wharf_7_models_decision"] = None
+        for name in ("wharf_7_models", "wharf_7_models_decision", "wharf_7_models_turned_sensor"):
+            result["step_ms"][name] = None
     return result
 
 

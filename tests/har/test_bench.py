@@ -22,6 +22,7 @@ def test_a_short_benchmark(tmp_path: Path) -> None:
     assert cost["batch_1"] > 0.0 and cost["batch_8_mean"] > 0.0
     assert report["step_ms"]["wharf_7_models"] is None
     assert report["step_ms"]["wharf_7_models_decision"] is None
+    assert report["step_ms"]["wharf_7_models_turned_sensor"] is None
     text = format_report(report)
     assert "continuous streams: 6 gestures in 1 streams" in text
     assert "skipped (no WHARF data set)" in text and "medians; means" in text
