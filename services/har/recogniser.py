@@ -71,10 +71,10 @@ class Recogniser:
     candidate the label the layer finds most probable (its model's best window); with a turned
     layer too, a step with no model accepted but some model accepting its window turned onto
     the model's gravity by more than :data:`MIN_TURN_RAD` (a sensor mounted otherwise) has
-    the turned layer's. A candidate
-    is reported once no better one (closer; with the layer, more probable) came for
-    ``hold_s``, and a window overlapping a reported gesture by more than ``max_overlap`` of its
-    length is not a new gesture, so one performed gesture yields one event.
+    the turned layer's. A candidate is reported once no better one (closer; with the layer,
+    more probable) came for ``hold_s``, and a window overlapping a reported gesture by more
+    than ``max_overlap`` of its length is not a new gesture, so one performed gesture yields
+    one event.
 
     Args:
         models: The gestures to recognise.
