@@ -89,21 +89,34 @@ def layer_inputs(
     computes them when the evaluation streams the whole recording (a span in its metadata is
     not used; a recording shorter than the longest window is held still at both ends to fill
     one); with ``turned``, of the turned distances (the turned layer's inputs)."""
+    return _inputs_by_kind(models, recording, cue_spec, stride, (turned,))[turned]
+
+
+def _inputs_by_kind(
+    models: ModelSet,
+    recording: Recording,
+    cue_spec: CueSpec,
+    stride: int,
+    kinds: tuple[bool, ...],
+) -> dict[bool, np.ndarray]:
+    """:func:`layer_inputs` for each of ``kinds`` (False: as read, True: turned), the
+    features and cues computed once."""
     padded = held_still(recording, models.history_length / models.rate_hz)
     _, acceleration = resample(padded.stamps, padded.acceleration, models.rate_hz)
     history = GravitySplitter(models.rate_hz, models.filter).push(acceleration)
     bank = WindowBank(models.models, models.rate_hz)
     ends = np.arange(models.history_length - 1, len(history), stride)
-    chunks = [
-        DecisionLayer.inputs(
-            bank.turned_part_distances_at(history, rows)[0]
-            if turned
-            else bank.part_distances_at(history, rows),
-            cues_at(history, rows, models.rate_hz, cue_spec),
-        )
-        for rows in np.array_split(ends, max(1, len(ends) // CHUNK_ROWS))
-    ]
-    return np.vstack(chunks)
+    chunks: dict[bool, list[np.ndarray]] = {kind: [] for kind in kinds}
+    for rows in np.array_split(ends, max(1, len(ends) // CHUNK_ROWS)):
+        cue_rows = cues_at(history, rows, models.rate_hz, cue_spec)
+        for kind in kinds:
+            parts = (
+                bank.turned_part_distances_at(history, rows)[0]
+                if kind
+                else bank.part_distances_at(history, rows)
+            )
+            chunks[kind].append(DecisionLayer.inputs(parts, cue_rows))
+    return {kind: np.vstack(chunks[kind]) for kind in kinds}
 
 
 def train_with_decision(
@@ -153,10 +166,7 @@ def train_with_decision(
             for recording, wearer in zip(recordings[label], wearers[label], strict=True):
                 if wearer not in held_out:
                     continue
-                inputs = {
-                    kind: layer_inputs(models, recording, decision.cues, decision.stride, kind)
-                    for kind in kinds
-                }
+                inputs = _inputs_by_kind(models, recording, decision.cues, decision.stride, kinds)
                 count = len(inputs[False])
                 if not count:
                     continue
