@@ -174,11 +174,8 @@ class Recogniser:
         self._history = history[-self._history_length :]
         period = 1.0 / self.models.rate_hz
         parts = self._bank.part_distances(history, count)  # (count, models, scales, 2)
-        scaled = parts.sum(axis=3)
-        scale = scaled.argmin(axis=2)
-        distances = np.take_along_axis(scaled, scale[:, :, None], axis=2)[:, :, 0]
+        distances, _, windows = self._best_scales(parts)
         scores = distances - self._thresholds
-        windows = self._lengths[np.arange(len(self._thresholds)) * scaled.shape[2] + scale]
         self.last_scores = dict(zip(self.models.labels, scores[-1].tolist(), strict=True))
         if self._layer is None:
             costs = np.where(scores < 0.0, distances, np.inf)
@@ -246,18 +243,14 @@ class Recogniser:
             turned_parts, tilt = self._bank.turned_part_distances_at(
                 history, first_row + unaccepted
             )
-            scaled = turned_parts.sum(axis=3)
-            scale = scaled.argmin(axis=2)
-            turned = np.take_along_axis(scaled, scale[:, :, None], axis=2)[:, :, 0]
+            turned, scale, turned_windows = self._best_scales(turned_parts)
             tilted = np.take_along_axis(tilt, scale[:, :, None], axis=2)[:, :, 0]
             fits = ((turned < self._thresholds) & (tilted > MIN_TURN_RAD)).any(axis=1)
             rows = unaccepted[fits]
             if len(rows):
                 distances[rows] = turned[fits]
                 scores[rows] = turned[fits] - self._thresholds
-                windows[rows] = self._lengths[
-                    np.arange(len(self._thresholds)) * scaled.shape[2] + scale[fits]
-                ]
+                windows[rows] = turned_windows[fits]
                 costs[rows] = self._costs(
                     turned_layer, history, first_row + rows, turned_parts[fits]
                 )
@@ -265,6 +258,15 @@ class Recogniser:
             labels = self._layer.labels
             self.last_probabilities = dict(zip(labels, np.exp(-costs[-1]).tolist(), strict=True))
         return costs
+
+    def _best_scales(self, parts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """From part distances (E, models, scales, 2): each model's distance at its closest
+        scale (E, models), that scale's index and its window length [rows], both (E, models)."""
+        scaled = parts.sum(axis=3)
+        scale = scaled.argmin(axis=2)
+        distances = np.take_along_axis(scaled, scale[:, :, None], axis=2)[:, :, 0]
+        windows = self._lengths[np.arange(scaled.shape[1]) * scaled.shape[2] + scale]
+        return distances, scale, windows
 
     def _costs(
         self, layer: DecisionLayer, history: np.ndarray, end_rows: np.ndarray, parts: np.ndarray
