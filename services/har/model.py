@@ -13,7 +13,7 @@ from .decision import DecisionLayer
 from .errors import HarError
 from .preprocess import FEATURES, Calibration, FilterSpec
 
-__all__ = ["GestureModel", "ModelSet"]
+__all__ = ["LAYERS", "GestureModel", "ModelSet"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,6 +126,10 @@ class GestureModel:
         return np.einsum("mti,mti->m", whitened, whitened) / self.length + self.log_det
 
 
+LAYERS = ("decision", "turned_decision")
+"""The decision layers a model set may hold, by attribute (None: none)."""
+
+
 @dataclass(frozen=True, eq=False)
 class ModelSet:
     """The models a recogniser compares the stream with.
@@ -174,7 +178,7 @@ class ModelSet:
                 raise HarError("turned_decision: needs a decision layer beside it")
             if self.turned_decision.cues != self.decision.cues:
                 raise HarError("turned_decision: its cues must be the decision layer's")
-        for name in ("decision", "turned_decision"):
+        for name in LAYERS:
             layer = getattr(self, name)
             if layer is None:
                 continue

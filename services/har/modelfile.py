@@ -35,7 +35,7 @@ import numpy as np
 from .cues import CUES, CueSpec
 from .decision import DecisionLayer
 from .errors import HarError, ModelFileError
-from .model import GestureModel, ModelSet
+from .model import LAYERS, GestureModel, ModelSet
 from .preprocess import Calibration, FilterSpec
 
 __all__ = ["DECISION_ARRAYS", "FORMAT", "VERSION", "load_models", "save_models"]
@@ -44,10 +44,8 @@ FORMAT = "tandem-har-models"
 VERSION = 4
 
 DECISION_ARRAYS = ("centre", "scale", "coefficients", "intercepts")
-"""The arrays of a decision layer, each stored as ``<layer>_<name>``."""
-
-LAYERS = ("decision", "turned_decision")
-"""The decision layers of a model set, by their header key (null: none)."""
+"""The arrays of a decision layer, each stored as ``<layer>_<name>``, the layer named as its
+header key and ``ModelSet`` attribute (:data:`~tandem.har.model.LAYERS`)."""
 
 
 def save_models(path: str | Path, models: ModelSet) -> None:
