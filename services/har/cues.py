@@ -113,17 +113,18 @@ def cues_at(history: np.ndarray, end_rows: np.ndarray, rate_hz: float, spec: Cue
     first = np.maximum(last - window, 0)  # each window's first row (fewer rows early on)
     counts = (last - first).astype(float)
     quarter = np.maximum((last - first) // 4, 1)
-    sums = _window_sums(
-        np.column_stack((up, body_products[:, 0], vertical_products[:, 0])), first, last
-    )
+    # prefix sums of the unit gravity and the energies: a sum over rows [a, b) is the
+    # difference of two rows, for the whole window and for its first and last quarter
+    single = _cumulative(np.column_stack((up, body_products[:, 0], vertical_products[:, 0])))
+    sums = single[last] - single[first]
     spread = 1.0 - np.sqrt(np.einsum("ei,ei->e", sums[:, :3], sums[:, :3])) / counts
     energy, vertical_energy = sums[:, 3], sums[:, 4]
     cadence, periodicity = _strongest_period(body_products[:, 1:], energy, first, last, lags)
     vertical_cadence, vertical_periodicity = _strongest_period(
         vertical_products[:, 1:], vertical_energy, first, last, lags
     )
-    early = _window_sums(up, first, first + quarter)
-    late = _window_sums(up, last - quarter, last)
+    early = single[first + quarter, :3] - single[first, :3]
+    late = single[last, :3] - single[last - quarter, :3]
     # the angle as atan2(|a x b|, a . b): accurate near 0, where arccos is not
     cross = early[:, [1, 2, 0]] * late[:, [2, 0, 1]] - early[:, [2, 0, 1]] * late[:, [1, 2, 0]]
     tilt = np.arctan2(
@@ -155,12 +156,15 @@ def _strongest_period(
     return lags[strongest], correlation[np.arange(len(energy)), strongest]
 
 
+def _cumulative(values: np.ndarray) -> np.ndarray:
+    """Prefix sums of ``values`` (N, D) with a zero row first, shape (N + 1, D)."""
+    return np.concatenate((np.zeros((1, values.shape[1])), np.cumsum(values, axis=0)))
+
+
 def _window_sums(values: np.ndarray, first: np.ndarray, last: np.ndarray) -> np.ndarray:
-    """Sums of ``values`` (N, D) over rows [first, last) (broadcast index arrays); an empty
-    range sums to 0."""
-    cumulative = np.concatenate((np.zeros((1, values.shape[1])), np.cumsum(values, axis=0)))
+    """Sums of column j of ``values`` (N, D) over rows [first[e, j], last[e, 0]) (index
+    arrays (E, D) and (E, 1)), shape (E, D); an empty range sums to 0."""
+    cumulative = _cumulative(values)
     first = np.minimum(first, last)
-    if first.ndim == 1:
-        return cumulative[last] - cumulative[first]
     columns = np.arange(values.shape[1])[None]
     return cumulative[last, columns] - cumulative[first, columns]
