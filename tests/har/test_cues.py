@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from tandem.har import HarError
 from tandem.har.cues import CUES, ENERGY_FLOOR, CueSpec, cues, cues_at
@@ -22,13 +23,6 @@ def stream(frequency_hz: float, rows: int = 400, seed: int = 0) -> np.ndarray:
     history[:, :3] = (0.0, 3.0, 9.0)
     history[:, 3] = np.sin(2.0 * np.pi * frequency_hz * times) + noise
     return history
-
-
-def rotation(angle: float, axis: tuple[float, float, float]) -> np.ndarray:
-    """Rotation matrix of ``angle`` [rad] about ``axis`` (Rodrigues)."""
-    unit = np.asarray(axis) / np.linalg.norm(axis)
-    cross = np.array([[0, -unit[2], unit[1]], [unit[2], 0, -unit[0]], [-unit[1], unit[0], 0]])
-    return np.eye(3) + np.sin(angle) * cross + (1 - np.cos(angle)) * cross @ cross
 
 
 @pytest.mark.parametrize("frequency_hz", [0.8, 1.6, 2.0])
@@ -78,7 +72,8 @@ def test_cues_do_not_depend_on_how_the_sensor_sits() -> None:
     history[:, 4] = 0.5 * np.cos(2.0 * np.pi * 0.7 * np.arange(len(history)) / RATE_HZ)
     history[200:, :3] = (3.0, 3.0, 8.5)
     turned = history.copy()
-    mounting = rotation(2.0, (1.0, -2.0, 0.5))
+    axis = np.array([1.0, -2.0, 0.5])
+    mounting = Rotation.from_rotvec(2.0 * axis / np.linalg.norm(axis)).as_matrix()
     turned[:, :3], turned[:, 3:] = history[:, :3] @ mounting.T, history[:, 3:] @ mounting.T
     np.testing.assert_allclose(
         cues(turned, 300, RATE_HZ, CueSpec()), cues(history, 300, RATE_HZ, CueSpec()), atol=1e-9

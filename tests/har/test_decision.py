@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 from sklearn.linear_model import LogisticRegression
 
 from tandem.har import GestureModel, HarError, ModelSet, Recogniser, WindowBank, stream_recording
@@ -156,13 +157,6 @@ def test_batching_does_not_change_the_layers_events() -> None:
         )
 
 
-def rotation(angle: float, axis: tuple[float, float, float]) -> np.ndarray:
-    """Rotation matrix of ``angle`` [rad] about ``axis`` (Rodrigues)."""
-    unit = np.asarray(axis) / np.linalg.norm(axis)
-    cross = np.array([[0, -unit[2], unit[1]], [unit[2], 0, -unit[0]], [-unit[1], unit[0], 0]])
-    return np.eye(3) + np.sin(angle) * cross + (1 - np.cos(angle)) * cross @ cross
-
-
 def test_turned_distances_do_not_depend_on_the_mounting() -> None:
     # a model whose gravity turns by a right angle over its 20 steps, with some body motion
     angles = np.linspace(0.0, np.pi / 2, 20)
@@ -174,7 +168,8 @@ def test_turned_distances_do_not_depend_on_the_mounting() -> None:
     history = mean.copy()  # the stream is the expected curve, at the model's rate
     end = np.array([len(history) - 1])
     assert bank.part_distances_at(history, end)[0, 0, 0] == pytest.approx([0.0, 0.0], abs=1e-9)
-    mounting = rotation(2.2, (1.0, -2.0, 0.5))
+    axis = np.array([1.0, -2.0, 0.5])
+    mounting = Rotation.from_rotvec(2.2 * axis / np.linalg.norm(axis)).as_matrix()
     turned = history.copy()
     turned[:, :3], turned[:, 3:] = history[:, :3] @ mounting.T, history[:, 3:] @ mounting.T
     assert bank.part_distances_at(turned, end)[0, 0, 0].sum() > 100.0
