@@ -29,6 +29,8 @@ CUES = (
     "vertical_periodicity",
     "gravity_spread",
     "tilt_change_rad",
+    "log_jerk",
+    "log_vertical_jerk",
 )
 """Cue columns: log of the mean squared body acceleration [log (m/s^2)^2]; the rate of its
 strongest period [Hz] and its normalised autocorrelation
@@ -36,10 +38,15 @@ strongest period [Hz] and its normalised autocorrelation
 (horizontal); the rate and autocorrelation of the vertical body acceleration's strongest
 period; the spread of the gravity direction, 1 - |mean unit gravity| (0: the forearm keeps its
 orientation); the angle between the gravity directions of the window's first and last quarter
-[rad] (a change of posture)."""
+[rad] (a change of posture); the log of the mean squared rate of change of the body
+acceleration between consecutive rows, all of it and along gravity [log (m/s^3)^2] (how
+abruptly the wrist moves: higher for the impacts of walking than for lifting a glass)."""
 
 ENERGY_FLOOR = 1e-3
 """Added to a mean squared body acceleration before the logarithm [(m/s^2)^2]."""
+
+JERK_FLOOR = 1e-3
+"""Added to a mean squared jerk before the logarithm [(m/s^3)^2]."""
 
 
 @dataclass(frozen=True)
@@ -89,7 +96,8 @@ def cues_at(history: np.ndarray, end_rows: np.ndarray, rate_hz: float, spec: Cue
 
     The autocorrelation at lag k is the sum over the window of b_t . b_(t-k) (both rows in
     the window) over the window's sum of |b_t|^2; the vertical one uses v_t = b_t . u_t, u_t
-    the unit gravity of row t.
+    the unit gravity of row t. The jerk of row t is (b_t - b_(t-1)) times the rate, over the
+    window's pairs of consecutive rows.
     """
     window, lags = spec.rows(rate_hz)
     end_rows = np.asarray(end_rows, dtype=int)
@@ -109,14 +117,21 @@ def cues_at(history: np.ndarray, end_rows: np.ndarray, rate_hz: float, spec: Cue
     earlier = np.lib.stride_tricks.sliding_window_view(padded, longest + 1, axis=0)[:, :, offsets]
     body_products = np.einsum("ti,tij->tj", body, earlier[:, :3])
     vertical_products = vertical[:, None] * earlier[:, 3]
+    steps = np.diff(channels, axis=0, prepend=channels[:1])  # row t less row t - 1 (0 first)
+    jerks = np.column_stack((np.einsum("ti,ti->t", steps[:, :3], steps[:, :3]), steps[:, 3] ** 2))
     last = end_rows - start + 1  # one past each window's last row
     first = np.maximum(last - window, 0)  # each window's first row (fewer rows early on)
     counts = (last - first).astype(float)
     quarter = np.maximum((last - first) // 4, 1)
     # prefix sums of the unit gravity and the energies: a sum over rows [a, b) is the
     # difference of two rows, for the whole window and for its first and last quarter
-    single = _cumulative(np.column_stack((up, body_products[:, 0], vertical_products[:, 0])))
+    single = _cumulative(
+        np.column_stack((up, body_products[:, 0], vertical_products[:, 0], jerks * rate_hz**2))
+    )
     sums = single[last] - single[first]
+    # the first row's pair reaches before the window: jerk sums start one row later
+    jerk_sums = single[last, 5:] - single[first + 1, 5:]
+    pairs = np.maximum(counts - 1.0, 1.0)
     spread = 1.0 - np.sqrt(np.einsum("ei,ei->e", sums[:, :3], sums[:, :3])) / counts
     energy, vertical_energy = sums[:, 3], sums[:, 4]
     cadence, periodicity = _strongest_period(body_products[:, 1:], energy, first, last, lags)
@@ -141,6 +156,8 @@ def cues_at(history: np.ndarray, end_rows: np.ndarray, rate_hz: float, spec: Cue
             vertical_periodicity,
             spread,
             tilt,
+            np.log(jerk_sums[:, 0] / pairs + JERK_FLOOR),
+            np.log(jerk_sums[:, 1] / pairs + JERK_FLOOR),
         )
     )
 

@@ -8,7 +8,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from tandem.har import HarError
-from tandem.har.cues import CUES, ENERGY_FLOOR, CueSpec, cues, cues_at
+from tandem.har.cues import CUES, ENERGY_FLOOR, JERK_FLOOR, CueSpec, cues, cues_at
 
 RATE_HZ = 32.0
 COLUMN = {name: index for index, name in enumerate(CUES)}
@@ -49,6 +49,23 @@ def test_vertical_motion_has_its_own_cadence() -> None:
     assert last[COLUMN["vertical_periodicity"]] > 0.6
     assert last[COLUMN["log_vertical_energy"]] == pytest.approx(last[COLUMN["log_energy"]])
     assert last[COLUMN["log_horizontal_energy"]] < np.log(ENERGY_FLOOR) + 0.01
+
+
+def test_jerk_is_the_rate_of_change_of_the_body_acceleration() -> None:
+    # a sine of amplitude A at f changes at most by 2 A sin(pi f / rate) per row: its
+    # mean squared jerk is 2 (A rate sin(pi f / rate))^2
+    times = np.arange(400) / RATE_HZ
+    up = np.array([0.0, 3.0, 9.0]) / np.linalg.norm([0.0, 3.0, 9.0])
+    history = stream(1.0)
+    history[:, 3:] = (0.5 * np.sin(2.0 * np.pi * 3.0 * times))[:, None] * up
+    history[:, 3] += np.sin(2.0 * np.pi * 1.0 * times)
+    last = cues(history, 1, RATE_HZ, CueSpec())[0]
+    vertical = 2.0 * (0.5 * RATE_HZ * np.sin(np.pi * 3.0 / RATE_HZ)) ** 2
+    across = 2.0 * (RATE_HZ * np.sin(np.pi * 1.0 / RATE_HZ)) ** 2
+    assert last[COLUMN["log_vertical_jerk"]] == pytest.approx(np.log(vertical), abs=0.05)
+    assert last[COLUMN["log_jerk"]] == pytest.approx(np.log(vertical + across), abs=0.05)
+    still = cues(np.tile(history[:1], (200, 1)), 1, RATE_HZ, CueSpec())[0]
+    assert still[COLUMN["log_jerk"]] == pytest.approx(np.log(JERK_FLOOR))
 
 
 def test_noise_is_not_periodic() -> None:
@@ -94,6 +111,9 @@ def test_cues_do_not_depend_on_how_the_stream_is_cut() -> None:
     history[:2, 3:] = ((1.0, 0.0, 0.0), (3.0, 0.0, 0.0))
     first = cues(history[:2], 1, RATE_HZ, CueSpec())[0]
     assert first[COLUMN["log_energy"]] == pytest.approx(np.log(5.0 + ENERGY_FLOOR))
+    # and the jerk of their one pair of rows
+    jerk = (2.0 * RATE_HZ) ** 2
+    assert first[COLUMN["log_jerk"]] == pytest.approx(np.log(jerk + JERK_FLOOR))
 
 
 @pytest.mark.parametrize(
