@@ -123,8 +123,8 @@ def cues_at(history: np.ndarray, end_rows: np.ndarray, rate_hz: float, spec: Cue
     first = np.maximum(last - window, 0)  # each window's first row (fewer rows early on)
     counts = (last - first).astype(float)
     quarter = np.maximum((last - first) // 4, 1)
-    # prefix sums of the unit gravity and the energies: a sum over rows [a, b) is the
-    # difference of two rows, for the whole window and for its first and last quarter
+    # prefix sums of the unit gravity, the energies and the squared jerks: a sum over rows
+    # [a, b) is the difference of two rows, for the whole window and its first and last quarter
     single = _cumulative(
         np.column_stack((up, body_products[:, 0], vertical_products[:, 0], jerks * rate_hz**2))
     )

@@ -18,7 +18,8 @@ decision layer, ``decision_centre`` (F,), ``decision_scale`` (F,), ``decision_co
 for a turned layer. Version 2 added ``calibration``, version 3 ``decision``, version 4 the
 layers' ``cue_names`` (the cues changed: none depends on how the sensor sits) and
 ``turned_decision``; older files are refused with their version. ``cue_names`` must be the
-cues this Tandem computes (:data:`~tandem.har.cues.CUES`), in order.
+cues this Tandem computes (:data:`~tandem.har.cues.CUES`), in order: a layer trained on
+other cues (the nine before the jerk cues) is refused by them.
 """
 
 from __future__ import annotations

@@ -197,6 +197,11 @@ def test_round_trip_keeps_the_decision_layers(decided) -> None:
             {},
             r"decision.cue_names: \['gravity_x', 'log_energy',.*this Tandem computes",
         ),
+        (  # a layer trained on the nine cues before the jerk cues
+            lambda h: h["decision"].update(cue_names=h["decision"]["cue_names"][:9]),
+            {},
+            r"decision.cue_names: \['log_energy'.*'tilt_change_rad'\]; this Tandem computes",
+        ),
         (lambda h: h["decision"]["cues"].update(window_s=1.0), {}, "cues: need"),
         (None, {"decision_scale": None}, "array decision_scale is missing"),
         (lambda h: h.pop("turned_decision"), {}, "header: turned_decision is missing"),
