@@ -6,6 +6,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .vectors import angles_between
+
 __all__ = ["PARTS", "WindowBank"]
 
 PARTS = ("gravity", "body")
@@ -96,9 +98,7 @@ class WindowBank:
         turned = (windows.reshape(*shape[:2], -1, 3) @ transposed).reshape(shape)
         before = gravity.sum(axis=2)
         after = (before[:, :, None] @ transposed)[:, :, 0]
-        tilt = np.arctan2(
-            np.linalg.norm(np.cross(before, after), axis=2), np.einsum("epi,epi->ep", before, after)
-        )
+        tilt = angles_between(before, after)
         return self._compared(turned, valid), tilt.reshape(len(windows), *self.shape)
 
     def _windows(self, history: np.ndarray, end_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

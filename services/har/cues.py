@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import HarError
+from .vectors import angles_between
 
 __all__ = ["CUES", "CueSpec", "cues", "cues_at"]
 
@@ -140,11 +141,7 @@ def cues_at(history: np.ndarray, end_rows: np.ndarray, rate_hz: float, spec: Cue
     )
     early = single[first + quarter, :3] - single[first, :3]
     late = single[last, :3] - single[last - quarter, :3]
-    # the angle as atan2(|a x b|, a . b): accurate near 0, where arccos is not
-    cross = early[:, [1, 2, 0]] * late[:, [2, 0, 1]] - early[:, [2, 0, 1]] * late[:, [1, 2, 0]]
-    tilt = np.arctan2(
-        np.sqrt(np.einsum("ei,ei->e", cross, cross)), np.einsum("ei,ei->e", early, late)
-    )
+    tilt = angles_between(early, late)
     return np.column_stack(
         (
             np.log(energy / counts + ENERGY_FLOOR),

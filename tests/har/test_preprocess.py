@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from tandem.har import (
     Calibration,
@@ -74,12 +75,6 @@ def test_resampler_refuses_a_bad_rate() -> None:
         StreamResampler(float("nan"))
 
 
-def rotation_about(axis: tuple[float, float, float], angle: float) -> np.ndarray:
-    axis_ = np.asarray(axis) / np.linalg.norm(axis)
-    cross = np.array([[0, -axis_[2], axis_[1]], [axis_[2], 0, -axis_[0]], [-axis_[1], axis_[0], 0]])
-    return np.eye(3) + np.sin(angle) * cross + (1 - np.cos(angle)) * cross @ cross
-
-
 @pytest.mark.parametrize("rest", [(8.8, -2.7, -5.1), (0.0, 3.0, 9.0), (0.0, 0.0, -9.8)])
 def test_rest_rotation_turns_rest_gravity_onto_the_canonical_direction(rest) -> None:
     canonical = np.array([0.0, 0.3, 0.9]) / np.linalg.norm([0.0, 0.3, 0.9])
@@ -94,7 +89,8 @@ def test_rest_rotation_turns_rest_gravity_onto_the_canonical_direction(rest) -> 
 
 def test_calibrator_holds_the_rest_back_and_does_not_depend_on_batching() -> None:
     rng = np.random.default_rng(4)
-    turn = rotation_about((1.0, 0.2, 0.0), 2.0)
+    axis = np.array([1.0, 0.2, 0.0])
+    turn = Rotation.from_rotvec(2.0 * axis / np.linalg.norm(axis)).as_matrix()
     acceleration = (rng.normal(0.0, 0.3, (200, 3)) + np.array([0.0, 0.0, 9.8])) @ turn.T
     times = np.arange(200) / 32.0
     calibration = Calibration(1.0, (0.0, 0.0, 1.0))
