@@ -7,7 +7,6 @@ WORKDIR /app
 COPY pyproject.toml README.md ./
 COPY shared shared
 COPY services services
-COPY tasks tasks
 RUN pip install --no-cache-dir .
 ENV MUJOCO_GL=osmesa PYTHONUNBUFFERED=1
 ENTRYPOINT []

@@ -69,7 +69,7 @@ services:
     - run
     - planner
     - --task
-    - tasks/screwing.yaml
+    - screwing
     environment:
       TANDEM_CONNECT: tcp/router:7447
       TANDEM_PREFIX: tandem

@@ -4,7 +4,11 @@
     python3 dev.py demo    # create .venv if needed, install Tandem, run the screwing demo
     python3 dev.py test    # the same set-up, then lint and the whole test suite
 
-Both are idempotent: the environment is (re)installed only when pyproject.toml changed.
+Both are idempotent: the environment is (re)installed only when pyproject.toml changed, or
+files were added to or removed from the package. The install is editable in setuptools'
+strict mode: a tree of links to the sources (``build/__editable__.*``) on the path, which
+editors and type checkers resolve like any installed package, and where every edit of a
+source file is seen at once.
 """
 
 from __future__ import annotations
@@ -22,11 +26,22 @@ BIN = VENV / "bin"
 STAMP = VENV / ".tandem-installed"
 
 
+def install_digest() -> str:
+    """SHA-256 of ``pyproject.toml`` and of the names of the package's files: what the link
+    tree of a strict editable install depends on."""
+    digest = hashlib.sha256((ROOT / "pyproject.toml").read_bytes())
+    for folder in ("shared", "services"):
+        for path in sorted((ROOT / folder).rglob("*")):
+            if path.is_file() and "__pycache__" not in path.parts:
+                digest.update(str(path.relative_to(ROOT)).encode() + b"\n")
+    return digest.hexdigest()
+
+
 def setup() -> None:
     """Creates ``.venv`` and installs the project with its test extras, when needed."""
     if sys.version_info < (3, 11):  # noqa: UP036 (runs under any python3, before the venv)
         sys.exit(f"Tandem needs Python 3.11 or newer, not {sys.version.split()[0]}")
-    wanted = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
+    wanted = install_digest()
     if STAMP.exists() and STAMP.read_text() == wanted:
         return
     if not (BIN / "python").exists():
@@ -34,7 +49,8 @@ def setup() -> None:
         venv.create(VENV, with_pip=True)
     pip = [str(BIN / "python"), "-m", "pip", "install", "--disable-pip-version-check", "-q"]
     print("installing Tandem and its dependencies into .venv", flush=True)
-    subprocess.run([*pip, "-e", f"{ROOT}[test]"], check=True)
+    strict = ["--config-settings", "editable_mode=strict"]
+    subprocess.run([*pip, *strict, "-e", f"{ROOT}[test]"], check=True)
     STAMP.write_text(wanted)
 
 
@@ -56,6 +72,7 @@ def main() -> None:
         os.environ.setdefault("MUJOCO_GL", "egl")
         run("ruff", "check", ".")
         run("ruff", "format", "--check", ".")
+        run("mypy")
         run("tandem", "compose", "--check")
         run("python", "-m", "pytest", *sys.argv[2:])
 

@@ -11,6 +11,8 @@ from functools import cache
 from importlib import metadata
 from pathlib import Path
 
+from tandem.errors import TandemError
+
 URDF_SUFFIX = "baxter_description/urdf/baxter.urdf"
 ARMS = ("left", "right")
 ARM_JOINTS = {
@@ -29,7 +31,7 @@ GRIPPERS = {arm: f"{arm}_gripper" for arm in ARMS}
 HEAD_JOINT = "head_pan"
 
 
-class RobotModelError(FileNotFoundError):
+class RobotModelError(TandemError, FileNotFoundError):
     """The Baxter model files cannot be found in the installed packages."""
 
 

@@ -21,6 +21,7 @@ from typing import Any, Generic, TypeVar
 import zenoh
 
 from tandem.config import BusConfig
+from tandem.errors import TandemError
 from tandem.messages import ALIVE_KEY, Topic
 from tandem.schema import Message, MessageError
 
@@ -30,8 +31,12 @@ M = TypeVar("M", bound=Message)
 log = logging.getLogger("tandem.bus")
 
 
-class BusError(RuntimeError):
+class BusError(TandemError, RuntimeError):
     """The bus could not be opened or used."""
+
+
+class NoReply(BusError):
+    """A query got no valid reply in time."""
 
 
 @dataclass
@@ -224,6 +229,23 @@ class Bus:
                 self.counters.error(key, str(error))
                 replies.append((key, error))
         return replies
+
+    def query_one(self, topic: Topic[M], timeout_s: float = 1.0, **parameters: str) -> M:
+        """The first valid reply to a query on ``topic``.
+
+        Raises:
+            NoReply: No valid reply came within ``timeout_s`` [s]; the message names the key
+                and what the invalid replies said.
+        """
+        replies = self.query(topic, timeout_s, **parameters)
+        for _, reply in replies:
+            if not isinstance(reply, MessageError):
+                return reply
+        key = self.key(topic, **parameters)
+        said = "; ".join(str(reply) for _, reply in replies)
+        raise NoReply(
+            f"{key}: no valid reply within {timeout_s:g} s" + (f" ({said})" if said else "")
+        )
 
     def alive(self, timeout_s: float = 1.0) -> list[str]:
         """Names of the processes whose liveliness token is visible now, sorted."""

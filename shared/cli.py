@@ -209,7 +209,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(handler=_run)
 
     up = commands.add_parser("up", help="start the router and every service")
-    up.add_argument("--task", default=DEFAULT_TASK, help="task file for the planner")
+    up.add_argument(
+        "--task", default=DEFAULT_TASK, help="the planner's task: a shipped name or a file"
+    )
     up.add_argument("--headless", action="store_true", help="no viewer windows")
     up.add_argument("--fresh", action="store_true", help="start the task over")
     _add_backend_options(up)
@@ -218,7 +220,9 @@ def build_parser() -> argparse.ArgumentParser:
     up.set_defaults(handler=_up)
 
     demo = commands.add_parser("demo", help="the screwing cooperation with a simulated human")
-    demo.add_argument("--task", default=DEFAULT_TASK, help="task file for the planner")
+    demo.add_argument(
+        "--task", default=DEFAULT_TASK, help="the planner's task: a shipped name or a file"
+    )
     demo.add_argument("--headless", action="store_true", help="no viewer windows")
     _add_backend_options(demo)
     demo.add_argument(

@@ -35,6 +35,8 @@ from pathlib import Path
 
 import zenoh
 
+from tandem.errors import TandemError
+
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 DEFAULT_PREFIX = "tandem"
 ACL_SUBJECTS = ("usernames", "cert_common_names")
@@ -48,7 +50,7 @@ _FILE_VARIABLES = (
 _PREFIX_PATTERN = re.compile(r"^[A-Za-z0-9_\-]+(/[A-Za-z0-9_\-]+)*$")
 
 
-class ConfigError(ValueError):
+class ConfigError(TandemError, ValueError):
     """The environment or a config file describes an unusable bus configuration."""
 
 

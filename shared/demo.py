@@ -23,6 +23,7 @@ from typing import Any, TextIO
 
 from tandem.bus import Bus, BusError
 from tandem.config import BusConfig
+from tandem.errors import TandemError
 from tandem.human import SequenceError, parse_sequence
 from tandem.launcher import (
     LaunchError,
@@ -48,7 +49,7 @@ STALL_S = 30.0
 CAUSED_WITHIN_S = 0.5
 
 
-class DemoError(RuntimeError):
+class DemoError(TandemError, RuntimeError):
     """The demo cannot run as asked."""
 
 
@@ -169,9 +170,9 @@ def run_demo(
     record: Path | None = None,
 ) -> dict[str, Any]:
     """Runs the demo; returns the summary (``solved`` false with ``error`` on failure)."""
-    from tandem.planner import load_task
+    from tandem.planner import find_task, load_task
 
-    task_path = Path(options.task)
+    task_path = find_task(options.task)
     task = load_task(task_path)
     gestures = {n: m.gesture for n, m in task.actions.items() if m.gesture is not None}
     sequence = sequence if sequence is not None else default_sequence(task_path)

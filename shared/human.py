@@ -14,11 +14,11 @@ import logging
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from tandem.bus import Bus
+from tandem.errors import TandemError
 from tandem.messages import TOPICS, Gesture, ImuBatch, PlannerState
 from tandem.recordings import Recording
 from tandem.service import Health, Service
@@ -33,7 +33,7 @@ ATTEMPTS = 2
 log = logging.getLogger("tandem.human")
 
 
-class SequenceError(ValueError):
+class SequenceError(TandemError, ValueError):
     """A human sequence names actions the task does not give the human."""
 
 
@@ -150,16 +150,18 @@ class HumanService(Service):
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
-        parser.add_argument("--task", default=DEFAULT_TASK, help="task file (YAML)")
+        parser.add_argument(
+            "--task", default=DEFAULT_TASK, help="a shipped task's name, or a task file (YAML)"
+        )
         parser.add_argument("--sequence", required=True, help="actions, comma-separated")
         parser.add_argument("--wearer", default="operator")
         parser.add_argument("--seed", type=int, default=0, help="seed of the synthetic motion")
 
     @classmethod
     def create(cls, bus: Bus, arguments: argparse.Namespace) -> HumanService:
-        from tandem.planner import load_task
+        from tandem.planner import find_task, load_task
 
-        task = load_task(Path(arguments.task))
+        task = load_task(find_task(arguments.task))
         gestures = {
             name: meaning.gesture
             for name, meaning in task.actions.items()

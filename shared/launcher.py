@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import IO
 
 from tandem.config import BusConfig, ConfigError
+from tandem.errors import TandemError
 from tandem.security import ROUTER, SecureCell, secure_cell
 from tandem.services import SERVICES, LaunchOptions
 
@@ -39,7 +40,7 @@ _LIBC = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
 _PR_SET_PDEATHSIG = 1
 
 
-class LaunchError(RuntimeError):
+class LaunchError(TandemError, RuntimeError):
     """The cell cannot be started as asked."""
 
 

@@ -16,13 +16,15 @@ from pathlib import Path
 
 import numpy as np
 
+from tandem.errors import TandemError
+
 WHARF_RATE_HZ = 32.0
 WHARF_OFFSET = -14.709
 WHARF_SCALE = 29.418 / 63.0
 NATIVE_HEADER = "t,ax,ay,az"
 
 
-class RecordingError(ValueError):
+class RecordingError(TandemError, ValueError):
     """A recording file cannot be read; the message names the file and line."""
 
 

@@ -33,6 +33,8 @@ from typing import Annotated, Any, Literal, Self, Union, get_args, get_origin
 import msgspec
 import numpy as np
 
+from tandem.errors import TandemError
+
 __all__ = [
     "MAX_ITEMS",
     "MAX_STRING",
@@ -56,7 +58,7 @@ field = msgspec.field
 """A field with a default factory: ``grippers: dict[str, float] = field(default_factory=dict)``."""
 
 
-class MessageError(ValueError):
+class MessageError(TandemError, ValueError):
     """A payload does not match its message schema.
 
     Attributes:

@@ -23,6 +23,7 @@ from typing import Any, ClassVar, TypeVar
 
 from tandem.bus import Bus, BusError
 from tandem.config import BusConfig, ConfigError
+from tandem.errors import TandemError
 from tandem.messages import TOPICS, ServiceStatus, Topic
 from tandem.schema import Message
 
@@ -78,6 +79,15 @@ class Service(ABC):
             self._inbox.put((handler, message, key))
 
         self.bus.subscribe(topic, enqueue, **parameters)
+
+    def on_liveliness(self, handler: Callable[[bool, str], None]) -> None:
+        """Calls ``handler(alive, name)`` on the service thread whenever the liveliness token
+        of a process appears or vanishes (those alive at setup are reported at once)."""
+
+        def enqueue(name: str, alive: bool) -> None:
+            self._inbox.put((handler, alive, name))
+
+        self.bus.watch_alive(enqueue)
 
     def status(self) -> ServiceStatus:
         """The reply to ``<service>/status``."""
@@ -160,7 +170,7 @@ def run_service(service_type: type[Service], argv: Sequence[str] | None = None) 
     with bus:
         try:
             service = service_type.create(bus, arguments)
-        except (ValueError, OSError) as error:
+        except (TandemError, ValueError, OSError) as error:
             log.error("%s: %s", service_type.name, error)
             return 2
         previous = {

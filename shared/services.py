@@ -10,7 +10,8 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from tandem.service import Service
 
-DEFAULT_TASK = "tasks/screwing.yaml"
+DEFAULT_TASK = "screwing"
+"""The task the planner loads unless told otherwise: a shipped task's name, or a file."""
 DEFAULT_SECRETS = ".tandem/secrets"
 
 
@@ -19,7 +20,8 @@ class LaunchOptions:
     """What ``tandem up`` (or compose) was asked for.
 
     Attributes:
-        task: Task file the planner loads (relative to the project root).
+        task: The planner's task: a shipped task's name or a YAML file (relative to the
+            current folder).
         headless: No viewer windows.
         fresh: Start the task over instead of resuming from the journals.
         backend: Robot backend the ``sim`` service runs (``mujoco`` or ``kinematic``).

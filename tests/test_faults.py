@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from support.netns import Partition, PartitionUnavailable
-from support.router import ROOT, Router, free_port, wait_for
+from support.router import Router, free_port, wait_for
 from tandem.bus import Bus
 from tandem.config import BusConfig
 from tandem.launcher import tandem_command
@@ -35,8 +35,9 @@ from tandem.messages import (
     ServiceStatus,
     WorldObjects,
 )
+from tandem.planner import find_task
 
-TASK = ROOT / "tasks" / "screwing.yaml"
+TASK = find_task("screwing")
 DEADMAN_S = 0.1
 FINAL = ("succeeded", "failed", "cancelled")
 

@@ -11,7 +11,7 @@ import pytest
 import zenoh
 
 from support.fuzz import bad_payloads
-from support.router import ROOT, Router, running_service, wait_for
+from support.router import Router, running_service, wait_for
 from tandem.bus import Bus
 from tandem.messages import (
     TOPICS,
@@ -21,9 +21,9 @@ from tandem.messages import (
     RobotFeedback,
     ServiceStatus,
 )
-from tandem.planner import load_task
+from tandem.planner import find_task, load_task
 
-TASK = ROOT / "tasks" / "screwing.yaml"
+TASK = find_task("screwing")
 GESTURES = {name: meaning.gesture for name, meaning in load_task(TASK).actions.items()}
 
 

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from tandem.errors import TandemError
+
 __all__ = ["DatasetError", "HarError", "ModelFileError", "StreamError", "TrainingError"]
 
 
-class HarError(ValueError):
+class HarError(TandemError, ValueError):
     """Base of every HAR error."""
 
 

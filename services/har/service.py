@@ -86,9 +86,7 @@ class HarService(Service):
     def setup(self) -> None:
         self.publisher = self.bus.publisher(TOPICS.gesture)
         self.on(TOPICS.imu, self.on_imu)
-        self.bus.watch_alive(
-            lambda name, alive: self._inbox.put((self.on_alive, alive, name))  # service thread
-        )
+        self.on_liveliness(self.on_alive)
 
     def on_alive(self, alive: bool, name: str) -> None:
         """A planner appeared: publishes the recent gestures again (it may have missed them

@@ -13,6 +13,7 @@ from .planner import (
     Result,
 )
 from .search import Completion, CompletionSearch
+from .shipped import find_task, shipped_tasks
 from .task import (
     ActionMeaning,
     Agent,
@@ -53,7 +54,9 @@ __all__ = [
     "Task",
     "TaskError",
     "check_task",
+    "find_task",
     "load_task",
+    "shipped_tasks",
     "task_from_dict",
     "task_from_yaml",
 ]

@@ -40,6 +40,7 @@ from tandem.services import DEFAULT_TASK
 
 from .journal import Journal, JournalError, Record, task_digest
 from .planner import Event, NextAction, Outcome, Planner, Result
+from .shipped import find_task
 from .task import AgentKind, Task, TaskError, load_task
 
 log = logging.getLogger("tandem.planner")
@@ -98,7 +99,9 @@ class PlannerService(Service):
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
-        parser.add_argument("--task", default=DEFAULT_TASK, help="task file (YAML)")
+        parser.add_argument(
+            "--task", default=DEFAULT_TASK, help="a shipped task's name, or a task file (YAML)"
+        )
         parser.add_argument(
             "--journal",
             help="journal file (default: $TANDEM_STATE_DIR/planner/<task>.journal, "
@@ -110,7 +113,7 @@ class PlannerService(Service):
 
     @classmethod
     def create(cls, bus: Bus, arguments: argparse.Namespace) -> PlannerService:
-        path = Path(arguments.task)
+        path = find_task(arguments.task)
         try:
             task = load_task(path)
         except TaskError as error:
@@ -138,9 +141,7 @@ class PlannerService(Service):
         self.bus.queryable(TOPICS.planner_state_query, lambda: self._state_message)
         self.on(TOPICS.gesture, self.on_gesture)
         self.on(TOPICS.robot_feedback, self.on_feedback)
-        self.bus.watch_alive(
-            lambda name, alive: self._inbox.put((self.on_alive, alive, name))  # service thread
-        )
+        self.on_liveliness(self.on_alive)
         self._after_change()
 
     def tick(self) -> None:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from tandem.errors import TandemError
+
 __all__ = ["BackendError", "CommandRejected", "HandActionRejected"]
 
 
-class BackendError(ValueError):
+class BackendError(TandemError, ValueError):
     """A backend cannot be built or cannot do what it was asked."""
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from tandem.planner import Task, load_task
+from tandem.planner import Task, find_task, load_task
 
 FIXTURES = Path(__file__).parent / "fixtures"
 REPO = Path(__file__).parents[2]
@@ -16,7 +16,7 @@ SHARED_DATA = REPO.parent / "shared" / "data" / "andor"
 @pytest.fixture(scope="session")
 def screwing() -> Task:
     """The shipped screwing task (with its vocabulary)."""
-    return load_task(REPO / "tasks" / "screwing.yaml")
+    return load_task(find_task("screwing"))
 
 
 @pytest.fixture(scope="session")

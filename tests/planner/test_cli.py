@@ -8,11 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from tandem.planner import Event, Planner
+from tandem.planner import Event, Planner, find_task
 from tandem.planner.cli import register
 from tandem.planner.dot import to_dot
 
-TASK = str(Path(__file__).parents[2] / "tasks" / "screwing.yaml")
+TASK = str(find_task("screwing"))
 
 
 def run(*argv: str) -> int:

@@ -11,7 +11,7 @@ from sim_support import Probe, running_sim, solve_ik, wait_until
 from tandem.baxter import ARM_JOINTS
 from tandem.bus import Bus
 from tandem.messages import TOPICS, HumanHand, JointCommand
-from tandem.planner import load_task
+from tandem.planner import find_task, load_task
 
 ROOT = Path(__file__).resolve().parents[2]
 ARM_JOINT_NAMES = ARM_JOINTS["left"] + ARM_JOINTS["right"]
@@ -44,7 +44,7 @@ def test_describe_offers_the_contract(sim, probe: Probe) -> None:
     )
     assert set(description.objects) == {"plate", "screwdriver", "screw", "fixture"}
     assert description.table_height == pytest.approx(-0.20)
-    task = load_task(ROOT / "tasks" / "screwing.yaml")
+    task = load_task(find_task("screwing"))
     for hyperarc in task.hyperarcs:
         for step in hyperarc.steps:
             pose = task.actions[step.action].parameters.get("pose")
