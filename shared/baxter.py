@@ -44,7 +44,7 @@ def urdf_path() -> Path:
         raise RobotModelError("example-robot-data is not installed") from error
     for file in distribution.files or ():
         if str(file).endswith(URDF_SUFFIX):
-            return Path(distribution.locate_file(file)).resolve()
+            return Path(str(distribution.locate_file(file))).resolve()
     raise RobotModelError(f"no {URDF_SUFFIX} among example-robot-data's installed files")
 
 

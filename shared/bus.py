@@ -102,7 +102,8 @@ class Publisher(Generic[M]):
 
     def matched(self) -> bool:
         """Whether some subscriber currently matches this key."""
-        return bool(self._publisher.matching_status.matching)
+        status = self._publisher.matching_status
+        return bool(status.matching)  # type: ignore[attr-defined]  # zenoh's stub types it bool
 
     def undeclare(self) -> None:
         self._publisher.undeclare()
@@ -219,7 +220,9 @@ class Bus:
         replies: list[tuple[str, M | MessageError]] = []
         for reply in self.session.get(self.key(topic, **parameters), timeout=timeout_s):
             if reply.ok is None:
-                error = reply.err.payload.to_bytes().decode("utf-8", "replace")
+                failure = reply.err
+                said = failure.payload.to_bytes() if failure is not None else b"no reply"
+                error = said.decode("utf-8", "replace")
                 replies.append(("", MessageError(topic.message.__name__, "", error)))
                 continue
             key = str(reply.ok.key_expr)

@@ -51,7 +51,7 @@ MAX_JOINTS = 64
 # --- wearable -> har ------------------------------------------------------------------------
 
 
-class ImuBatch(Message):
+class ImuBatch(Message, frozen=True):
     """A batch of wrist acceleration samples from one wearable.
 
     Attributes:
@@ -79,7 +79,7 @@ class ImuBatch(Message):
 # --- har -> planner -------------------------------------------------------------------------
 
 
-class Gesture(Message):
+class Gesture(Message, frozen=True):
     """A recognised human gesture.
 
     Attributes:
@@ -109,7 +109,7 @@ class Gesture(Message):
 # --- planner -> all -------------------------------------------------------------------------
 
 
-class NextAction(Message):
+class NextAction(Message, frozen=True):
     """An action the plan asks for next.
 
     Attributes:
@@ -123,7 +123,7 @@ class NextAction(Message):
     hyperarc: str
 
 
-class PlannerState(Message):
+class PlannerState(Message, frozen=True):
     """The cooperation state, published on every change and answered on query.
 
     Attributes:
@@ -153,7 +153,7 @@ class PlannerState(Message):
     reason: str = ""
 
 
-class Suggestion(Message):
+class Suggestion(Message, frozen=True):
     """What the human is asked to do next.
 
     Attributes:
@@ -172,7 +172,7 @@ class Suggestion(Message):
 CommandName = Literal["initialise", "stop", "position", "grasp", "leave", "handover", "hold"]
 
 
-class RobotCommand(Message):
+class RobotCommand(Message, frozen=True):
     """A high-level command for the controller.
 
     Attributes:
@@ -194,7 +194,7 @@ class RobotCommand(Message):
     timeout_s: Annotated[float, Bounds(0.0, 3600.0)] | None = None
 
 
-class RobotFeedback(Message):
+class RobotFeedback(Message, frozen=True):
     """Progress of a robot command.
 
     Attributes:
@@ -213,7 +213,7 @@ class RobotFeedback(Message):
 # --- controller <-> backend -----------------------------------------------------------------
 
 
-class JointCommand(Message):
+class JointCommand(Message, frozen=True):
     """Joint velocity set-points for the backend.
 
     Attributes:
@@ -232,7 +232,7 @@ class JointCommand(Message):
         return _per_joint(self, "velocities")
 
 
-class JointState(Message):
+class JointState(Message, frozen=True):
     """Measured joint state from the backend.
 
     Attributes:
@@ -265,7 +265,7 @@ def _per_joint(message: JointCommand | JointState, *arrays: str) -> tuple[str, s
     return None
 
 
-class ObjectPose(Message):
+class ObjectPose(Message, frozen=True):
     """Pose of one object of the work cell.
 
     Attributes:
@@ -281,7 +281,7 @@ class ObjectPose(Message):
     held_by: str | None = None
 
 
-class WorldObjects(Message):
+class WorldObjects(Message, frozen=True):
     """Poses of the objects of the work cell, from the backend.
 
     Attributes:
@@ -293,7 +293,7 @@ class WorldObjects(Message):
     objects: Annotated[tuple[ObjectPose, ...], MaxItems(256)]
 
 
-class JointLimits(Message):
+class JointLimits(Message, frozen=True):
     """Limits of one joint.
 
     Attributes:
@@ -309,7 +309,7 @@ class JointLimits(Message):
     velocity: Annotated[float, Bounds(0.0)]
 
 
-class BackendDescription(Message):
+class BackendDescription(Message, frozen=True):
     """What a robot backend offers, answered on ``backend/describe``.
 
     Attributes:
@@ -332,7 +332,7 @@ class BackendDescription(Message):
     table_height: float
 
 
-class HumanHand(Message):
+class HumanHand(Message, frozen=True):
     """What the human's hand does in the work cell (a simulated human, or a tracker).
 
     Attributes:
@@ -350,7 +350,7 @@ class HumanHand(Message):
 # --- every service --------------------------------------------------------------------------
 
 
-class ServiceStatus(Message):
+class ServiceStatus(Message, frozen=True):
     """A service's answer on ``<service>/status``.
 
     Attributes:
@@ -374,7 +374,7 @@ class ServiceStatus(Message):
     health: dict[str, str | float | bool | None] = field(default_factory=dict)
 
 
-class BenchProbe(Message):
+class BenchProbe(Message, frozen=True):
     """A timestamped filler message for ``tandem bench bus``.
 
     Attributes:

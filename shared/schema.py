@@ -122,13 +122,16 @@ def _wire_type(annotation: Any, bounds: Bounds | None = None) -> Any:
     if origin in (Union, types.UnionType):
         return Union[tuple(_wire_type(member, bounds) for member in arguments)]  # noqa: UP007
     if origin is tuple and len(arguments) == 2 and arguments[1] is Ellipsis:
-        return Annotated[tuple[_wire_type(arguments[0], bounds), ...], sized]
+        return Annotated[types.GenericAlias(tuple, (_wire_type(arguments[0], bounds), ...)), sized]
     if origin is tuple:
-        return tuple[tuple(_wire_type(argument, bounds) for argument in arguments)]
+        return types.GenericAlias(
+            tuple, tuple(_wire_type(argument, bounds) for argument in arguments)
+        )
     if origin is list:
-        return Annotated[list[_wire_type(arguments[0], bounds)], sized]
+        return Annotated[types.GenericAlias(list, (_wire_type(arguments[0], bounds),)), sized]
     if origin is dict and arguments[0] is str:
-        return Annotated[dict[_wire_type(str), _wire_type(arguments[1], bounds)], sized]
+        element = _wire_type(arguments[1], bounds)
+        return Annotated[types.GenericAlias(dict, (_wire_type(str), element)), sized]
     raise TypeError(f"unsupported field type {annotation}")
 
 
@@ -256,7 +259,8 @@ class Message(
     tag_field=VERSION_FIELD,
     tag=SCHEMA_VERSION,
 ):
-    """Base of every message type: a frozen msgspec struct.
+    """Base of every message type: a frozen msgspec struct (subclasses say ``frozen=True``
+    again, which msgspec implies, so that type checkers know it too).
 
     Sequences are held as tuples, so messages are immutable and hashable where their fields
     are. The constructor and :meth:`encode` check nothing; :meth:`decode`, :meth:`from_dict`

@@ -42,7 +42,7 @@ class Service(ABC):
     """
 
     name: ClassVar[str]
-    tick_s: ClassVar[float] = 0.1
+    tick_s: float = 0.1
 
     def __init__(self, bus: Bus) -> None:
         self.bus = bus

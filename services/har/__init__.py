@@ -30,7 +30,7 @@ from .preprocess import (
     OrientationCalibrator,
     rest_rotation,
 )
-from .recogniser import Detection, Recogniser, Step
+from .recogniser import BatchResult, Detection, Recogniser
 from .resample import StreamResampler, resample
 from .stacking import DecisionConfig, layer_inputs, train_with_decision, wearer_groups
 from .synthetic import (
@@ -57,6 +57,7 @@ __all__ = [
     "FEATURES",
     "PARTS",
     "UNKNOWN",
+    "BatchResult",
     "Calibration",
     "CueSpec",
     "DatasetError",
@@ -84,7 +85,6 @@ __all__ = [
     "Recogniser",
     "Screwing",
     "Span",
-    "Step",
     "StreamError",
     "StreamResampler",
     "TrainingConfig",

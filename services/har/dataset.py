@@ -86,9 +86,9 @@ def load_dataset(
     if not root.is_dir():
         raise DatasetError(f"{root}: not a folder")
     folders = {
-        folder.name: files
+        folder.name: recordings
         for folder in sorted(root.iterdir())
-        if folder.is_dir() and (files := _recordings(folder))
+        if folder.is_dir() and (recordings := _recordings(folder))
     }
     if classes is None:
         chosen = sorted(folders)

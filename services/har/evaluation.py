@@ -184,7 +184,7 @@ def leave_one_wearer_out(
                 outcomes[pending[future]] = future.result()
                 if progress is not None:
                     progress(len(outcomes), len(wearers), pending[future])
-    done = [(wearer, outcomes[wearer]) for wearer in wearers if outcomes[wearer] is not None]
+    done = [(wearer, outcome) for wearer in wearers if (outcome := outcomes[wearer]) is not None]
     predictions = [p for _, outcome in done for p in outcome.predictions]
     costs = [outcome.step_ms_median for _, outcome in done]
     folds = {

@@ -76,7 +76,9 @@ def save_models(path: str | Path, models: ModelSet) -> None:
         ],
         "metadata": dict(models.metadata),
     }
-    arrays = {"header": np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)}
+    arrays: dict[str, Any] = {  # Any: numpy's stub takes ** keys for its own options
+        "header": np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    }
     for index, model in enumerate(models.models):
         arrays[f"mean_{index}"] = model.mean
         arrays[f"covariance_{index}"] = model.covariance
@@ -142,7 +144,7 @@ def _model_set(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> ModelSe
                 covariance=arrays[f"covariance_{index}"],
                 threshold=float(_typed(entry, "threshold", (int, float), index)),
                 scales=tuple(float(s) for s in _typed(entry, "scales", list, index)),
-                components=tuple(int(c) for c in _typed(entry, "components", list, index)),
+                components=_components(_typed(entry, "components", list, index), index),
             )
         )
     spec = header["filter"]
@@ -155,9 +157,8 @@ def _model_set(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> ModelSe
         canonical = calibration["canonical"]
         if not isinstance(canonical, list) or len(canonical) != 3:
             raise ValueError("calibration.canonical: expected 3 numbers")
-        calibration = Calibration(
-            float(calibration["seconds"]), tuple(float(value) for value in canonical)
-        )
+        x, y, z = (float(value) for value in canonical)
+        calibration = Calibration(float(calibration["seconds"]), (x, y, z))
     metadata = header.get("metadata", {})
     if not isinstance(metadata, dict):
         raise ValueError("metadata: must be a mapping")
@@ -206,6 +207,13 @@ def _typed(entry: Any, key: str, kind: type | tuple[type, ...], index: int) -> A
     if not isinstance(value, kind) or isinstance(value, bool):
         raise ValueError(f"models[{index}].{key}: wrong type {type(value).__name__}")
     return value
+
+
+def _components(value: list[Any], index: int) -> tuple[int, int]:
+    """The ``[gravity, body]`` mixture component counts of a model entry."""
+    if len(value) != 2 or not all(type(count) is int for count in value):
+        raise ValueError(f"models[{index}].components: expected two integers, got {value!r}")
+    return value[0], value[1]
 
 
 def _describe(error: Exception) -> str:

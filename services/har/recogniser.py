@@ -15,7 +15,7 @@ from .model import ModelSet
 from .preprocess import GravitySplitter, OrientationCalibrator
 from .resample import StreamResampler
 
-__all__ = ["MIN_TURN_RAD", "Detection", "Recogniser", "Step"]
+__all__ = ["MIN_TURN_RAD", "BatchResult", "Detection", "Recogniser"]
 
 MIN_TURN_RAD = math.radians(60.0)
 """A window is compared turned (with a turned layer) only if the turn moves its mean gravity
@@ -46,7 +46,7 @@ class Detection(NamedTuple):
     distance: float
 
 
-class Step(NamedTuple):
+class BatchResult(NamedTuple):
     """What one batch produced.
 
     Attributes:
@@ -135,7 +135,7 @@ class Recogniser:
         self.last_scores: dict[str, float] = {}
         self.last_probabilities: dict[str, float] = {}
 
-    def push(self, stamps: np.ndarray, acceleration: np.ndarray) -> Step:
+    def push(self, stamps: np.ndarray, acceleration: np.ndarray) -> BatchResult:
         """Adds samples: stamps (N,) [s], increasing and after the previous batch, and
         accelerations (N, 3) [m/s^2]. Raises :class:`StreamError`, changing nothing, on a
         bad batch."""
@@ -152,7 +152,7 @@ class Recogniser:
             times, samples = self._calibrator.push(times, samples)
         if len(times):
             detections.extend(self._advance(times, self._splitter.push(samples)))
-        return Step(tuple(detections), gap_s)
+        return BatchResult(tuple(detections), gap_s)
 
     def finish(self) -> tuple[Detection, ...]:
         """Compares the samples still held back for the calibration and reports the

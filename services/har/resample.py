@@ -40,7 +40,7 @@ class StreamResampler:
     def push(self, stamps: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Adds samples (stamps increasing, after the last one); returns the new grid points
         as (times [s], shape (M,); values, shape (M, D))."""
-        if self._last_stamp is None:
+        if self._last_stamp is None or self._last_value is None:
             self._origin = float(stamps[0])
             known_t, known_v = stamps, values
         else:

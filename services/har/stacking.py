@@ -135,8 +135,8 @@ def train_with_decision(
     decision = decision or DecisionConfig()
     if config.calibration_s != 0.0:
         raise TrainingError("decision layer: orientation calibration is not supported with it")
-    for label, group in recordings.items():
-        if len(wearers.get(label, ())) != len(group):
+    for label, of_label in recordings.items():
+        if len(wearers.get(label, ())) != len(of_label):
             raise TrainingError(f"{label}: need one wearer per recording")
     counts = Counter(wearer for label in recordings for wearer in wearers[label])
     groups = wearer_groups(counts, decision.folds)

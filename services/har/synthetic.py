@@ -64,8 +64,8 @@ class Person:
         self,
         speed: float = 1.0,
         amplitude: float = 1.0,
-        mount: Sequence[float] = (0.0, 0.0, 0.0),
-        bias: Sequence[float] = (0.0, 0.0, 0.0),
+        mount: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
+        bias: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
         noise: float = 0.05,
     ) -> None:
         if not 0.25 <= speed <= 4.0:
@@ -359,7 +359,7 @@ def _timed(
 ) -> list[Keyframe]:
     """Keyframes from (duration since the previous one [s], position, angles), each duration
     jittered by +-10 %."""
-    frames = []
+    frames: list[Keyframe] = []
     time_s = 0.0
     for duration, position, angles in steps:
         time_s += duration * float(rng.uniform(0.9, 1.1)) if frames else 0.0
@@ -441,7 +441,7 @@ def _rotations(angles: np.ndarray) -> np.ndarray:
     return rotation
 
 
-def _array3(values: Sequence[float], name: str) -> np.ndarray:
+def _array3(values: Sequence[float] | np.ndarray, name: str) -> np.ndarray:
     array = np.asarray(values, dtype=float)
     if array.shape != (3,) or not np.all(np.isfinite(array)):
         raise ValueError(f"{name}: expected three finite numbers, got {values!r}")

@@ -242,7 +242,7 @@ def _fit(label: str, duration_s: float, crops: np.ndarray, config: TrainingConfi
     rng = np.random.default_rng(config.seed)
     mean = np.empty((steps, 6))
     covariance = np.zeros((steps, 6, 6))
-    components = []
+    components: list[int] = []
     max_components = min(config.max_components, max(1, examples * steps // 20))
     floors = (config.variance_floor, config.body_variance_floor)
     for block, floor in zip((slice(0, 3), slice(3, 6)), floors, strict=True):
@@ -257,7 +257,8 @@ def _fit(label: str, duration_s: float, crops: np.ndarray, config: TrainingConfi
         mean[:, block] = curve.mean
         covariance[:, block, block] = curve.covariance + floor * np.eye(3)
         components.append(len(mixture.weights))
-    return GestureModel(label, duration_s, mean, covariance, 1.0, config.scales, tuple(components))
+    gravity, body = components
+    return GestureModel(label, duration_s, mean, covariance, 1.0, config.scales, (gravity, body))
 
 
 def _centre(features: np.ndarray, window: int, steps: int) -> np.ndarray:

@@ -11,7 +11,7 @@ if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 from .backend import DEADMAN_S, Backend
-from .errors import BackendError, CommandRejected, HandActionRejected
+from .errors import BackendError, HandActionRejected, JointCommandRejected
 from .grasp import (
     GRASP_CLOSURE,
     GRASP_DISTANCE_M,
@@ -50,7 +50,6 @@ __all__ = [
     "Backend",
     "BackendError",
     "BaxterKinematics",
-    "CommandRejected",
     "Geom",
     "GraspEvent",
     "GraspRules",
@@ -58,6 +57,7 @@ __all__ = [
     "HandMotion",
     "HandoverZone",
     "Holdings",
+    "JointCommandRejected",
     "JointLimit",
     "KinematicBackend",
     "Pacer",

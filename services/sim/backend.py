@@ -24,7 +24,7 @@ from tandem.messages import (
     WorldObjects,
 )
 
-from .errors import BackendError, CommandRejected, HandActionRejected
+from .errors import BackendError, HandActionRejected, JointCommandRejected
 from .grasp import (
     GRASP_CLOSURE,
     GRIPPER_NAMES,
@@ -126,7 +126,7 @@ class Backend(ABC):
         """Applies a joint command: named joints move at their velocity, the others hold.
 
         Raises:
-            CommandRejected: Unknown joint or gripper, a velocity that is not finite or over
+            JointCommandRejected: Unknown joint or gripper, a velocity that is not finite or over
                 its URDF limit, a closure outside [0, 1]; the command is not applied and the
                 previous one stays in force.
         """
@@ -224,7 +224,7 @@ class Backend(ABC):
             objects=tuple(
                 ObjectPose(
                     name=item.name,
-                    position=tuple(pose.position.tolist()),  # type: ignore[arg-type]
+                    position=tuple(pose.position.tolist()),
                     orientation=pose.to_pose()[3:],
                     held_by=None if item.static else self.holdings.held_by(item.name),
                 )
@@ -268,11 +268,11 @@ class Backend(ABC):
         )
         self._apply(events)
 
-    def reject(self, reason: str) -> CommandRejected:
+    def reject(self, reason: str) -> JointCommandRejected:
         """Counts a rejected command; returns the exception to raise."""
         self.rejected_commands += 1
         self.last_rejection = reason
-        return CommandRejected(reason)
+        return JointCommandRejected(reason)
 
     def _apply(self, events: list[GraspEvent]) -> None:
         for event in events:

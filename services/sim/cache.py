@@ -44,7 +44,7 @@ def cache_key(scene: Scene) -> str:
         digest.update(f"{package}=={metadata.version(package)};".encode())
     digest.update(scene.source.read_bytes())
     for module in (baxter_model, workcell):
-        digest.update(Path(module.__file__).read_bytes())  # type: ignore[arg-type]
+        digest.update(Path(str(module.__file__)).read_bytes())
     return digest.hexdigest()
 
 

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from tandem.errors import TandemError
 
-__all__ = ["BackendError", "CommandRejected", "HandActionRejected"]
+__all__ = ["BackendError", "HandActionRejected", "JointCommandRejected"]
 
 
 class BackendError(TandemError, ValueError):
     """A backend cannot be built or cannot do what it was asked."""
 
 
-class CommandRejected(BackendError):
+class JointCommandRejected(BackendError):
     """A joint command was rejected (unknown joint or gripper, velocity over the limit)."""
 
 

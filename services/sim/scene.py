@@ -147,7 +147,7 @@ def load_scene(path: str | Path = DEFAULT_SCENE) -> Scene:
         raise SceneError(f"{source}: cannot read the scene: {error}") from error
     except yaml.YAMLError as error:
         raise SceneError(f"{source}: not valid YAML: {error}") from error
-    reader = _Reader(source)
+    reader = _SceneReader(source)
     root = reader.mapping(
         document, "", ("table", "home", "objects", "human_hand", "handover_zone", "named_poses")
     )
@@ -159,21 +159,21 @@ def load_scene(path: str | Path = DEFAULT_SCENE) -> Scene:
         source=source,
         table=Table(
             height=reader.number(table["height"], "table.height"),
-            centre=reader.vector(table["centre"], "table.centre", 2),  # type: ignore[arg-type]
-            half_size=reader.vector(table["half_size"], "table.half_size", 3, positive=True),  # type: ignore[arg-type]
+            centre=reader.vector(table["centre"], "table.centre", 2),
+            half_size=reader.vector(table["half_size"], "table.half_size", 3, positive=True),
         ),
         home=reader.home(root["home"]),
         objects=tuple(reader.scene_object(name, value) for name, value in objects.items()),
         human_hand=reader.pose(hand["pose"], "human_hand.pose"),
         handover_zone=HandoverZone(
-            centre=reader.vector(zone["centre"], "handover_zone.centre", 3),  # type: ignore[arg-type]
+            centre=reader.vector(zone["centre"], "handover_zone.centre", 3),
             radius=reader.number(zone["radius"], "handover_zone.radius", positive=True),
         ),
         named_poses=reader.named_poses(root["named_poses"]),
     )
 
 
-class _Reader:
+class _SceneReader:
     """Checks the parts of a scene document, raising SceneError with file and key."""
 
     def __init__(self, source: Path) -> None:
@@ -222,12 +222,12 @@ class _Reader:
         norm = math.sqrt(sum(item * item for item in quaternion))
         if abs(norm - 1.0) > 1e-3:
             raise self.error(key, f"quaternion (qw, qx, qy, qz) of norm {norm:.4f}, not 1")
-        return tuple(item / norm for item in quaternion)  # type: ignore[return-value]
+        return tuple(item / norm for item in quaternion)
 
     def pose(self, value: Any, key: str) -> Pose:
         if not isinstance(value, list) or len(value) != 7:
             raise self.error(key, f"expected (x, y, z, qw, qx, qy, qz), got {value!r}")
-        return (*self.vector(value[:3], key, 3), *self.quaternion(value[3:], key))  # type: ignore[return-value]
+        return (*self.vector(value[:3], key, 3), *self.quaternion(value[3:], key))
 
     def home(self, value: Any) -> dict[str, float]:
         joints = ARM_JOINTS["left"] + ARM_JOINTS["right"]
@@ -267,7 +267,7 @@ class _Reader:
             ),
             mass=self.number(fields.get("mass", 1.0), f"{key}.mass", positive=True),
             static=static,
-            rgba=self.vector(fields.get("rgba", [0.6, 0.6, 0.6, 1.0]), f"{key}.rgba", 4),  # type: ignore[arg-type]
+            rgba=self.vector(fields.get("rgba", [0.6, 0.6, 0.6, 1.0]), f"{key}.rgba", 4),
         )
 
     def geom(self, value: Any, key: str) -> Geom:
@@ -278,7 +278,7 @@ class _Reader:
         return Geom(
             type=kind,
             size=self.vector(fields["size"], f"{key}.size", _GEOM_SIZES[kind], positive=True),
-            position=self.vector(fields["pos"], f"{key}.pos", 3),  # type: ignore[arg-type]
+            position=self.vector(fields["pos"], f"{key}.pos", 3),
             orientation=self.quaternion(fields.get("quat", [1, 0, 0, 0]), f"{key}.quat"),
         )
 

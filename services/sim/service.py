@@ -25,6 +25,7 @@ from .backend import Backend
 from .errors import BackendError
 from .pacing import Pacer
 from .scene import DEFAULT_SCENE, load_scene
+from .viewer import Viewer, open_viewer
 
 __all__ = [
     "BACKEND_NAMES",
@@ -78,7 +79,7 @@ class SimService(Service):
         self._next_objects_s = 0.0
         self._wall_start_s = time.monotonic()
         self._sim_start_s = backend.time_s
-        self._viewer = None
+        self._viewer: Viewer | None = None
         self._published: deque[tuple[float, float]] = deque()  # (wall [s], stamp [s])
         self._recent_stamps: set[float] = set()
 
@@ -104,8 +105,6 @@ class SimService(Service):
         self.on(TOPICS.human_hand, self.on_hand)
         self.bus.queryable(TOPICS.describe, lambda: self.description)
         if self.viewer:
-            from .viewer import open_viewer
-
             self._viewer = open_viewer(self.backend)
         self._wall_start_s = time.monotonic()
         self._sim_start_s = self.backend.time_s

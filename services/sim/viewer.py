@@ -9,8 +9,12 @@ from __future__ import annotations
 import logging
 import os
 import time
+from typing import TYPE_CHECKING
 
 from .backend import Backend
+
+if TYPE_CHECKING:
+    from .mujoco_backend import MujocoBackend
 
 __all__ = ["SYNC_PERIOD_S", "Viewer", "display_available", "open_viewer"]
 
@@ -27,11 +31,11 @@ def display_available() -> bool:
 class Viewer:
     """A passive viewer window on a MuJoCo backend, refreshed at most 60 times a second."""
 
-    def __init__(self, backend: Backend) -> None:
+    def __init__(self, backend: MujocoBackend) -> None:
         import mujoco.viewer
 
         self.backend = backend
-        self._handle = mujoco.viewer.launch_passive(backend.model, backend.data)  # type: ignore[attr-defined]
+        self._handle = mujoco.viewer.launch_passive(backend.model, backend.data)
         self._last_sync_s = 0.0
 
     def sync(self) -> bool:
@@ -47,7 +51,9 @@ class Viewer:
 
 def open_viewer(backend: Backend) -> Viewer | None:
     """A viewer on ``backend``, or None (logged) without a display or a MuJoCo model."""
-    if not hasattr(backend, "model"):
+    from .mujoco_backend import MujocoBackend  # not at the top: mujoco loads only when used
+
+    if not isinstance(backend, MujocoBackend):
         log.info("the %s backend has nothing to show in a viewer", backend.name)
         return None
     if not display_available():

@@ -64,7 +64,8 @@ class _Sender:
 
     def matched(self) -> bool:
         if self.implementation == "zenoh":
-            return bool(self._raw.matching_status.matching)
+            status = self._raw.matching_status
+            return bool(status.matching)  # type: ignore[attr-defined]  # zenoh's stub types it bool
         return self._typed.matched()
 
     def send(self, seq: int) -> None:

@@ -11,8 +11,8 @@ from tandem.sim import (
     ARM_JOINT_NAMES,
     DEADMAN_S,
     Backend,
-    CommandRejected,
     HandActionRejected,
+    JointCommandRejected,
     KinematicBackend,
     load_scene,
 )
@@ -119,7 +119,7 @@ def test_invalid_commands_are_rejected_and_the_last_valid_one_stays(
 ) -> None:
     valid = JointCommand(stamp=0.0, names=("left_s0",), velocities=(0.2,))
     backend.command(valid)
-    with pytest.raises(CommandRejected, match=reason):
+    with pytest.raises(JointCommandRejected, match=reason):
         backend.command(command)
     assert backend.rejected_commands == 1 and reason in backend.last_rejection
     assert backend.velocity_command[_index("left_s0")] == 0.2
