@@ -23,7 +23,7 @@ import zenoh
 from tandem.config import BusConfig
 from tandem.errors import TandemError
 from tandem.messages import ALIVE_KEY, Topic
-from tandem.schema import Message, MessageError
+from tandem.schema import MAX_STRING, Message, MessageError
 
 ENCODING = zenoh.Encoding("application/msgpack")
 M = TypeVar("M", bound=Message)
@@ -56,8 +56,11 @@ class BusCounters:
             table[key] = table.get(key, 0) + 1
 
     def error(self, key: str, reason: str) -> None:
-        """Counts an error on ``key`` and logs it, at most once per second per key."""
+        """Counts an error on ``key`` and logs it, at most once per second per key. The line
+        kept as the last error is cut to what a status message can carry."""
         line = f"{key}: {reason}"
+        if len(line) > MAX_STRING:
+            line = line[: MAX_STRING - 3] + "..."
         now = time.monotonic()
         with self._lock:
             self.errors[key] = self.errors.get(key, 0) + 1

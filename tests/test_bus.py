@@ -3,18 +3,21 @@
 from __future__ import annotations
 
 import signal
+import subprocess
 import threading
 import time
+from collections.abc import Iterator
 
 import msgpack
 import pytest
 import zenoh
 
+from support.bus import running_service, service_status
 from support.router import ROOT, Router, wait_for
 from tandem.bus import Bus, BusError
 from tandem.config import BusConfig
-from tandem.messages import TOPICS, Gesture, ServiceStatus, Suggestion
-from tandem.schema import MessageError
+from tandem.messages import TOPICS, Gesture, Suggestion
+from tandem.schema import MAX_STRING, MessageError
 
 ECHO = str(ROOT / "tests" / "support" / "echo_service.py")
 
@@ -24,23 +27,10 @@ def gesture(label: str = "pick_up", seq: int = 1) -> Gesture:
 
 
 @pytest.fixture
-def echo(router: Router):
+def echo(router: Router) -> Iterator[subprocess.Popen[str]]:
     """The echo service running in its own process, once it is alive."""
-    process = router.spawn(ECHO)
-    with Bus("probe", router.config) as bus:
-        assert wait_for(lambda: "echo" in bus.alive(0.5), 15.0), "echo service did not come up"
-    yield process
-    if process.poll() is None:
-        process.kill()
-        process.wait()
-
-
-def status_of(bus: Bus, service: str) -> ServiceStatus:
-    replies = bus.query(TOPICS.status, 2.0, service=service)
-    assert len(replies) == 1, replies
-    reply = replies[0][1]
-    assert isinstance(reply, ServiceStatus), reply
-    return reply
+    with running_service(router, "echo", ECHO, ready_s=15.0) as process:
+        yield process
 
 
 def test_publish_subscribe_across_processes(router: Router, echo) -> None:
@@ -53,7 +43,7 @@ def test_publish_subscribe_across_processes(router: Router, echo) -> None:
             publisher.put(gesture(label, seq))
         assert wait_for(lambda: len(received) == 3)
         assert [message.text for message in received] == ["pick_up", "put_down", "screwing"]
-        status = status_of(bus, "echo")
+        status = service_status(bus, "echo")
         assert status.health["seen"] == 3
         assert status.received[f"{router.config.prefix}/har/gesture"] == 3
         assert status.errors == {}
@@ -77,14 +67,16 @@ def test_bad_payloads_are_counted_and_change_nothing(router: Router, echo) -> No
         assert wait_for(lambda: raw.matching_status.matching)
         for payload in bad_payloads:
             raw.put(payload)
-        assert wait_for(lambda: sum(status_of(bus, "echo").errors.values()) == len(bad_payloads))
-        status = status_of(bus, "echo")
+        assert wait_for(
+            lambda: sum(service_status(bus, "echo").errors.values()) == len(bad_payloads)
+        )
+        status = service_status(bus, "echo")
         assert status.health["seen"] == 0
         assert status.errors == {key: len(bad_payloads)}
         assert status.last_error.startswith(f"{key}: Gesture.v:")
         # still serving: a valid message goes through after the bad ones
         bus.publisher(TOPICS.gesture).put(gesture())
-        assert wait_for(lambda: status_of(bus, "echo").health["seen"] == 1)
+        assert wait_for(lambda: service_status(bus, "echo").health["seen"] == 1)
         raw.undeclare()
     assert echo.poll() is None
 
@@ -96,14 +88,31 @@ def test_bad_payload_errors_name_the_field(router: Router, echo) -> None:
         raw = bus.session.declare_publisher(key)
         assert wait_for(lambda: raw.matching_status.matching)
         raw.put(payload)
-        assert wait_for(lambda: status_of(bus, "echo").last_error != "")
-        assert status_of(bus, "echo").last_error == (
+        assert wait_for(lambda: service_status(bus, "echo").last_error != "")
+        assert service_status(bus, "echo").last_error == (
             f"{key}: Gesture.confidence: must be a finite number <= 1.0"
         )
         raw.undeclare()
     echo.terminate()
     stderr = echo.communicate(timeout=10)[1]
     assert "Gesture.confidence: must be a finite number <= 1.0" in stderr
+
+
+def test_an_error_too_long_for_a_status_is_cut_and_the_status_still_answers(
+    router: Router, echo
+) -> None:
+    key = f"{router.config.prefix}/har/gesture"
+    field = "x" * (2 * MAX_STRING)
+    payload = msgpack.packb(gesture().to_dict() | {"v": 1, field: 1})
+    with Bus("test", router.config) as bus:
+        raw = bus.session.declare_publisher(key)
+        assert wait_for(lambda: raw.matching_status.matching)
+        raw.put(payload)
+        assert wait_for(lambda: service_status(bus, "echo").errors.get(key) == 1)
+        last_error = service_status(bus, "echo").last_error
+        assert len(last_error) == MAX_STRING and last_error.endswith("x...")
+        assert last_error.startswith(f"{key}: Gesture.xxx")
+        raw.undeclare()
 
 
 def test_an_invalid_message_sent_typed_is_rejected_by_its_receiver(router: Router, echo) -> None:
@@ -114,8 +123,8 @@ def test_an_invalid_message_sent_typed_is_rejected_by_its_receiver(router: Route
         publisher = bus.publisher(TOPICS.gesture)
         assert wait_for(publisher.matched)
         publisher.put(invalid)
-        assert wait_for(lambda: status_of(bus, "echo").last_error != "")
-        status = status_of(bus, "echo")
+        assert wait_for(lambda: service_status(bus, "echo").last_error != "")
+        status = service_status(bus, "echo")
         assert status.last_error.endswith("Gesture.confidence: must be a finite number <= 1.0")
         assert status.health["seen"] == 0
 
@@ -172,7 +181,7 @@ def test_prefix_separates_work_cells(router: Router, echo) -> None:
         assert bus.alive(0.5) == []
     with Bus("test", router.config) as bus:
         time.sleep(0.2)
-        assert status_of(bus, "echo").health["seen"] == 0
+        assert service_status(bus, "echo").health["seen"] == 0
 
 
 def test_publisher_refuses_values_msgpack_cannot_hold(router: Router) -> None:

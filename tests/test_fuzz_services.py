@@ -10,14 +10,13 @@ import math
 import os
 import re
 import subprocess
-import threading
 from collections.abc import Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from support.bus import Recorder, health, service_status, start_service, stop_services
 from support.fuzz import bad_payloads, send_raw
 from support.router import Router, free_port, wait_for
 from tandem.baxter import ARM_JOINTS
@@ -32,7 +31,6 @@ from tandem.messages import (
     JointState,
     ObjectPose,
     RobotCommand,
-    RobotFeedback,
     ServiceStatus,
     WorldObjects,
 )
@@ -43,96 +41,55 @@ pytestmark = pytest.mark.slow
 NAMES = ARM_JOINTS["left"] + ARM_JOINTS["right"]
 
 
-@dataclass
-class Observer:
-    """What the cell says: joint states, gestures, feedback and joint commands."""
-
-    bus: Bus
-    states: list[JointState] = field(default_factory=list)
-    gestures: list[Gesture] = field(default_factory=list)
-    feedback: list[RobotFeedback] = field(default_factory=list)
-    lock: threading.Lock = field(default_factory=threading.Lock)
-
-    def __post_init__(self) -> None:
-        self.bus.subscribe(TOPICS.joint_state, self._on_state)
-        self.bus.subscribe(TOPICS.gesture, lambda m, k: self.gestures.append(m))
-        self.bus.subscribe(TOPICS.robot_feedback, lambda m, k: self.feedback.append(m))
-
-    def _on_state(self, state: JointState, key: str) -> None:
-        with self.lock:
-            self.states.append(state)
-            del self.states[:-500]
-
-    def latest(self) -> JointState:
-        with self.lock:
-            return self.states[-1]
-
-    def status(self, service: str) -> ServiceStatus:
-        replies = self.bus.query(TOPICS.status, 5.0, service=service)
-        assert len(replies) == 1 and isinstance(replies[0][1], ServiceStatus), replies
-        return replies[0][1]
-
-    def final(self, command_id: str, timeout_s: float = 10.0) -> RobotFeedback | None:
-        def done() -> RobotFeedback | None:
-            return next(
-                (f for f in self.feedback if f.id == command_id and f.status == "failed"), None
-            )
-
-        wait_for(done, timeout_s)
-        return done()
-
-
 @pytest.fixture(scope="module")
-def cell() -> Iterator[tuple[Observer, dict[str, subprocess.Popen[str]]]]:
+def cell() -> Iterator[tuple[Recorder, dict[str, subprocess.Popen[str]]]]:
     """Router, kinematic backend, controller and HAR processes; an observer on the bus."""
     router = Router(free_port(), prefix=f"fuzz{os.getpid()}")
     processes: dict[str, subprocess.Popen[str]] = {}
     try:
         router.start()
-        processes["sim"] = router.spawn(
-            "-m", "tandem", "run", "sim", "--backend", "kinematic", "--headless"
-        )
-        processes["controller"] = router.spawn("-m", "tandem", "run", "controller")
-        processes["har"] = router.spawn("-m", "tandem", "run", "har")
+        for name, *arguments in (
+            ("sim", "--backend", "kinematic", "--headless"),
+            ("controller",),
+            ("har",),
+        ):
+            command = ("-m", "tandem", "run", name, *arguments)
+            processes[name] = start_service(router, command, quiet=True)
         with Bus("observer", router.config) as bus:
-            observer = Observer(bus)
+            observer = Recorder(bus, TOPICS.joint_state, TOPICS.gesture, TOPICS.robot_feedback)
             assert wait_for(lambda: set(processes) <= set(bus.alive(0.5)), 60.0)
-            assert wait_for(lambda: observer.status("controller").health["stale"] is False, 30.0)
+            assert wait_for(lambda: health(bus, "controller", "stale") is False, 30.0)
             yield observer, processes
     finally:
-        for process in processes.values():
-            if process.poll() is None:
-                process.terminate()
-        for process in processes.values():
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
+        stop_services(processes.values())
         router.stop()
 
 
 def fuzz(
-    observer: Observer, service: str, key: str, payloads: list[bytes], fields: set[str]
+    observer: Recorder, service: str, key: str, payloads: list[bytes], fields: set[str]
 ) -> ServiceStatus:
     """Sends ``payloads`` on ``key``; waits until ``service`` counted every one of them;
     checks it is alive, answers, and that its last error names the key and one of the
     ``fields``."""
-    before = observer.status(service).errors.get(key, 0)
+    before = service_status(observer.bus, service).errors.get(key, 0)
     send_raw(observer.bus, key, payloads)
     assert wait_for(
-        lambda: observer.status(service).errors.get(key, 0) == before + len(payloads), 30.0
-    ), (observer.status(service).errors, before, len(payloads))
-    status = observer.status(service)
+        lambda: service_status(observer.bus, service).errors.get(key, 0) == before + len(payloads),
+        30.0,
+    ), (service_status(observer.bus, service).errors, before, len(payloads))
+    status = service_status(observer.bus, service)
     assert service in observer.bus.alive(1.0)
     assert status.last_error.startswith(f"{key}: "), status.last_error
     assert any(name in status.last_error for name in fields), status.last_error
     return status
 
 
-def assert_still(observer: Observer, before: JointState, since_s: float = 0.3) -> None:
+def assert_still(observer: Recorder, before: JointState, since_s: float = 0.3) -> None:
     """The robot has not moved since ``before``, and the joint state is still coming."""
-    assert wait_for(lambda: observer.latest().stamp > before.stamp + since_s, 10.0)
-    now = observer.latest()
+    assert wait_for(
+        lambda: observer.latest(TOPICS.joint_state).stamp > before.stamp + since_s, 10.0
+    )
+    now = observer.latest(TOPICS.joint_state)
     assert all(math.isfinite(p) for p in now.positions)
     moved = np.abs(np.array(now.positions) - np.array(before.positions)).max()
     assert moved < 1e-6, f"the arms moved {moved} rad"
@@ -141,12 +98,12 @@ def assert_still(observer: Observer, before: JointState, since_s: float = 0.3) -
 def test_backend_rejects_every_bad_joint_command_and_hand_action(cell) -> None:
     observer, processes = cell
     bus = observer.bus
-    before = observer.latest()
+    before = observer.latest(TOPICS.joint_state)
     command_key = bus.key(TOPICS.joint_command)
     valid = JointCommand(stamp=before.stamp, names=NAMES, velocities=(0.0,) * 14)
     fuzz(observer, "sim", command_key, bad_payloads(valid, seed=1), {"JointCommand"})
     # well-formed, but stale, made-up or from the future: the stamp is no published state's
-    rejected_before = observer.status("sim").health["rejected_commands"]
+    rejected_before = service_status(observer.bus, "sim").health["rejected_commands"]
     wrong_stamps = [
         JointCommand(stamp=stamp, names=("left_s0",), velocities=(1.0,)).encode()
         for stamp in (0.0, before.stamp - 1.0, before.stamp + 0.0001, before.stamp + 100.0)
@@ -155,7 +112,7 @@ def test_backend_rejects_every_bad_joint_command_and_hand_action(cell) -> None:
     assert status.health["rejected_commands"] == rejected_before + len(wrong_stamps)
     assert "not that of a joint state published" in str(status.health["last_rejection"])
     # unknown names and velocities over the limit, on a fresh stamp
-    fresh = observer.latest().stamp
+    fresh = observer.latest(TOPICS.joint_state).stamp
     unknown = [
         JointCommand(stamp=fresh, names=("left_elbow",), velocities=(0.1,)).encode(),
         JointCommand(stamp=fresh, names=("left_s0",), velocities=(99.0,)).encode(),
@@ -172,8 +129,8 @@ def test_backend_rejects_every_bad_joint_command_and_hand_action(cell) -> None:
 def test_controller_rejects_bad_commands_states_and_objects(cell) -> None:
     observer, processes = cell
     bus = observer.bus
-    before = observer.latest()
-    sim_errors = observer.status("sim").errors.get(bus.key(TOPICS.joint_command), 0)
+    before = observer.latest(TOPICS.joint_state)
+    sim_errors = service_status(observer.bus, "sim").errors.get(bus.key(TOPICS.joint_command), 0)
     command = RobotCommand(id="fuzz", command="position", arm="left", pose="home")
     key = bus.key(TOPICS.robot_command)
     fuzz(observer, "controller", key, bad_payloads(command, seed=3), {"RobotCommand"})
@@ -212,14 +169,22 @@ def test_controller_rejects_bad_commands_states_and_objects(cell) -> None:
             {"command": "handover", "arm": "both"},
         ]
     ):
-        publisher.put(RobotCommand(id=f"bad-{index}", **fields))  # type: ignore[arg-type]
-        final = observer.final(f"bad-{index}")
-        assert final is not None and final.reason.startswith("rejected: "), observer.feedback
+        command_id = f"bad-{index}"
+        publisher.put(RobotCommand(id=command_id, **fields))  # type: ignore[arg-type]
+        final = observer.wait(
+            TOPICS.robot_feedback,
+            lambda f, command_id=command_id: f.id == command_id and f.status == "failed",
+        )
+        feedback = observer.messages(TOPICS.robot_feedback)
+        assert final is not None and final.reason.startswith("rejected: "), feedback
     assert_still(observer, before)
-    status = observer.status("controller")
+    status = service_status(observer.bus, "controller")
     assert status.health["stale"] is False and status.health["running"] == ""
     # the controller never sent the backend anything it rejected (a NaN least of all)
-    assert observer.status("sim").errors.get(bus.key(TOPICS.joint_command), 0) == sim_errors
+    assert (
+        service_status(observer.bus, "sim").errors.get(bus.key(TOPICS.joint_command), 0)
+        == sim_errors
+    )
     assert processes["controller"].poll() is None
 
 
@@ -240,7 +205,7 @@ def test_har_rejects_bad_batches_and_recognises_nothing(cell) -> None:
     send_raw(bus, key, well_formed_but_wrong[1:2])
     status = fuzz(observer, "har", key, well_formed_but_wrong[2:], {"batch 1"})
     assert status.health["detections"] == 0.0
-    assert observer.gestures == []
+    assert observer.messages(TOPICS.gesture) == []
     assert processes["har"].poll() is None
 
 
@@ -276,7 +241,7 @@ def test_bad_model_file_is_a_clear_error(tmp_path: Path) -> None:
     router = Router(free_port(), prefix=f"fuzzmodel{os.getpid()}")
     try:
         router.start()
-        process = router.spawn("-m", "tandem", "run", "har", "--models", str(models))
+        process = start_service(router, ("-m", "tandem", "run", "har", "--models", str(models)))
         _, stderr = process.communicate(timeout=60)
     finally:
         router.stop()
@@ -332,13 +297,17 @@ def test_har_sends_recent_gestures_again_when_a_planner_appears(cell) -> None:
                 seq=seq,
             )
         )
-    assert wait_for(lambda: [g for g in observer.gestures if g.wearer == "replay"], 20.0)
-    first = [g for g in observer.gestures if g.wearer == "replay"]
+
+    def replayed() -> list[Gesture]:
+        return [g for g in observer.messages(TOPICS.gesture) if g.wearer == "replay"]
+
+    assert wait_for(replayed, 20.0)
+    first = replayed()
     assert [g.label for g in first] == ["pick_up"]
     with Bus("planner", bus.config) as planner:
         planner.declare_alive()
-        assert wait_for(lambda: len([g for g in observer.gestures if g.wearer == "replay"]) == 2)
-    again = [g for g in observer.gestures if g.wearer == "replay"]
+        assert wait_for(lambda: len(replayed()) == 2)
+    again = replayed()
     assert again[1] == again[0]  # the same event, same seq: a planner that has it drops it
-    assert observer.status("har").health["replayed"] >= 1.0
+    assert service_status(observer.bus, "har").health["replayed"] >= 1.0
     assert processes["har"].poll() is None

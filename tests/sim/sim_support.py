@@ -1,38 +1,23 @@
-"""Helpers of the sim tests: a Baxter IK for reaching named poses, bus probes, the service."""
+"""Helpers of the sim tests: a Baxter IK for reaching named poses, the service."""
 
 from __future__ import annotations
 
-import threading
-import time
-from collections.abc import Callable
+from contextlib import AbstractContextManager
+from subprocess import Popen
 
 import numpy as np
 import pinocchio as pin
 
-from support.router import running_service
+from support.bus import Recorder, running_service
+from support.router import Router
 from tandem.baxter import ARM_JOINTS, urdf_path
-from tandem.bus import Bus
 from tandem.messages import (
     TOPICS,
-    BackendDescription,
     JointState,
     Pose,
-    ServiceStatus,
-    WorldObjects,
 )
 
 _MODEL = pin.buildModelFromUrdf(str(urdf_path()))
-
-
-def wait_until(predicate: Callable[[], object], timeout_s: float = 10.0) -> bool:
-    """Polls ``predicate`` every 10 ms until it holds or ``timeout_s`` passes."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        if predicate():
-            return True
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.01)
 
 
 def solve_ik(
@@ -63,49 +48,12 @@ def solve_ik(
     return solution, float(np.linalg.norm(error))
 
 
-class Probe:
-    """Listens to what a backend publishes and queries it."""
-
-    def __init__(self, bus: Bus) -> None:
-        self.bus = bus
-        self.states: list[JointState] = []
-        self.objects: list[WorldObjects] = []
-        self._lock = threading.Lock()
-        bus.subscribe(TOPICS.joint_state, self._on_state)
-        bus.subscribe(TOPICS.world_objects, self._on_objects)
-
-    def _on_state(self, state: JointState, key: str) -> None:
-        with self._lock:
-            self.states.append(state)
-
-    def _on_objects(self, objects: WorldObjects, key: str) -> None:
-        with self._lock:
-            self.objects.append(objects)
-
-    def latest(self) -> JointState:
-        with self._lock:
-            return self.states[-1]
-
-    def latest_objects(self) -> WorldObjects:
-        with self._lock:
-            return self.objects[-1]
-
-    def states_since(self, stamp: float) -> list[JointState]:
-        with self._lock:
-            return [state for state in self.states if state.stamp > stamp]
-
-    def describe(self) -> BackendDescription:
-        replies = self.bus.query(TOPICS.describe, 5.0)
-        assert len(replies) == 1 and isinstance(replies[0][1], BackendDescription), replies
-        return replies[0][1]
-
-    def status(self) -> ServiceStatus:
-        replies = self.bus.query(TOPICS.status, 5.0, service="sim")
-        assert len(replies) == 1 and isinstance(replies[0][1], ServiceStatus), replies
-        return replies[0][1]
+def states_since(recorder: Recorder, stamp: float) -> list[JointState]:
+    """The joint states a recorder got with a stamp after ``stamp`` [s, backend time]."""
+    return [state for state in recorder.messages(TOPICS.joint_state) if state.stamp > stamp]
 
 
-def running_sim(router, *arguments: str):  # type: ignore[no-untyped-def]
+def running_sim(router: Router, *arguments: str) -> AbstractContextManager[Popen[str]]:
     """``python -m tandem.sim ARGUMENTS`` until its liveliness token shows; stopped after."""
     return running_service(
         router, "sim", "-m", "tandem.sim", "--headless", *arguments, ready_s=60.0, stop_s=20.0

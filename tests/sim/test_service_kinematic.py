@@ -6,8 +6,10 @@ from itertools import pairwise
 from pathlib import Path
 
 import pytest
-from sim_support import Probe, running_sim, solve_ik, wait_until
+from sim_support import running_sim, solve_ik, states_since
 
+from support.bus import Recorder, describe, service_status
+from support.router import wait_for
 from tandem.baxter import ARM_JOINTS
 from tandem.bus import Bus
 from tandem.messages import TOPICS, HumanHand, JointCommand
@@ -26,13 +28,16 @@ def sim(router):
 @pytest.fixture
 def probe(router):
     with Bus("probe", router.config) as bus:
-        instance = Probe(bus)
-        assert wait_until(lambda: instance.states and instance.objects)
+        instance = Recorder(bus, TOPICS.joint_state, TOPICS.world_objects)
+        assert wait_for(
+            lambda: instance.heard_all(),
+            10.0,
+        )
         yield instance
 
 
-def test_describe_offers_the_contract(sim, probe: Probe) -> None:
-    description = probe.describe()
+def test_describe_offers_the_contract(sim, probe: Recorder) -> None:
+    description = describe(probe.bus)
     assert description.backend == "kinematic"
     assert tuple(joint.name for joint in description.joints) == ARM_JOINT_NAMES
     limits = {joint.name: joint for joint in description.joints}
@@ -60,10 +65,10 @@ def test_describe_offers_the_contract(sim, probe: Probe) -> None:
         assert f"{side}/handover" in description.named_poses
 
 
-def test_joint_state_stamps_are_backend_time_at_200_hz_or_more(sim, probe: Probe) -> None:
-    first = probe.latest().stamp
-    assert wait_until(lambda: len(probe.states_since(first)) >= 100)
-    states = probe.states_since(first)
+def test_joint_state_stamps_are_backend_time_at_200_hz_or_more(sim, probe: Recorder) -> None:
+    first = probe.latest(TOPICS.joint_state).stamp
+    assert wait_for(lambda: len(states_since(probe, first)) >= 100, 10.0)
+    states = states_since(probe, first)
     stamps = [state.stamp for state in states]
     assert all(later > earlier for earlier, later in pairwise(stamps))
     # lossy transport may drop a sample; the backend itself publishes every 4 ms
@@ -74,28 +79,28 @@ def test_joint_state_stamps_are_backend_time_at_200_hz_or_more(sim, probe: Probe
     assert set(state.grippers) == {"left_gripper", "right_gripper"}
 
 
-def test_command_moves_named_joints_and_the_deadman_holds(router, sim, probe: Probe) -> None:
+def test_command_moves_named_joints_and_the_deadman_holds(router, sim, probe: Recorder) -> None:
     commands = probe.bus.publisher(TOPICS.joint_command)
-    start = probe.latest()
+    start = probe.latest(TOPICS.joint_state)
     index = start.names.index("left_s0")
     commands.put(JointCommand(stamp=start.stamp, names=("left_s0",), velocities=(0.5,)))
-    assert wait_until(lambda: probe.status().health["deadman_holds"] >= 1)
-    moved = probe.latest()
+    assert wait_for(lambda: service_status(probe.bus, "sim").health["deadman_holds"] >= 1, 10.0)
+    moved = probe.latest(TOPICS.joint_state)
     travelled = moved.positions[index] - start.positions[index]
     # moved at 0.5 rad/s for the deadman time (100 ms of backend time), then held
     assert travelled == pytest.approx(0.5 * 0.1, abs=1e-9)
-    assert wait_until(lambda: probe.states_since(moved.stamp + 0.05))
-    later = probe.states_since(moved.stamp + 0.05)[-1]
+    assert wait_for(lambda: states_since(probe, moved.stamp + 0.05), 10.0)
+    later = states_since(probe, moved.stamp + 0.05)[-1]
     assert later.positions[index] == moved.positions[index]
     assert later.velocities[index] == 0.0
     others = [i for i, name in enumerate(start.names) if name != "left_s0"]
     assert [later.positions[i] for i in others] == [start.positions[i] for i in others]
-    assert probe.status().health["holding"] is True
+    assert service_status(probe.bus, "sim").health["holding"] is True
 
 
-def test_invalid_commands_are_rejected_and_never_applied(sim, probe: Probe) -> None:
+def test_invalid_commands_are_rejected_and_never_applied(sim, probe: Recorder) -> None:
     commands = probe.bus.publisher(TOPICS.joint_command)
-    start = probe.latest()
+    start = probe.latest(TOPICS.joint_state)
     commands.put(JointCommand(stamp=start.stamp, names=("left_elbow",), velocities=(0.1,)))
     commands.put(JointCommand(stamp=start.stamp, names=("left_s0",), velocities=(1.6,)))
     commands.put(
@@ -103,48 +108,50 @@ def test_invalid_commands_are_rejected_and_never_applied(sim, probe: Probe) -> N
     )
     probe.bus.session.put(probe.bus.key(TOPICS.joint_command), b"\x93\x01\x02")  # not a map
     key = probe.bus.key(TOPICS.joint_command)
-    assert wait_until(lambda: probe.status().errors.get(key, 0) == 4)
-    status = probe.status()
-    assert status.health["rejected_commands"] == 3
-    assert status.health["holding"] is True
-    assert "unknown gripper 'x'" in str(status.health["last_rejection"])  # the last one
-    now = probe.latest()
+    assert wait_for(lambda: service_status(probe.bus, "sim").errors.get(key, 0) == 4, 10.0)
+    report = service_status(probe.bus, "sim")
+    assert report.health["rejected_commands"] == 3
+    assert report.health["holding"] is True
+    assert "unknown gripper 'x'" in str(report.health["last_rejection"])  # the last one
+    now = probe.latest(TOPICS.joint_state)
     assert now.positions == start.positions
 
 
-def test_grasp_and_the_human_hand_through_the_bus(sim, probe: Probe) -> None:
+def test_grasp_and_the_human_hand_through_the_bus(sim, probe: Recorder) -> None:
     """The right gripper is driven onto the plate's tab, closes, lifts; the hand takes it."""
-    description = probe.describe()
+    description = describe(probe.bus)
     commands = probe.bus.publisher(TOPICS.joint_command)
     hand = probe.bus.publisher(TOPICS.human_hand)
 
     def drive(pose_name: str, closure: float) -> None:
-        state = probe.latest()
+        state = probe.latest(TOPICS.joint_state)
         current = dict(zip(state.names, state.positions, strict=True))
         target, error = solve_ik("right", description.named_poses[pose_name], current)
         assert error < 1e-5
-        assert wait_until(lambda: _step_towards(commands, probe, target, closure), 30.0)
+        assert wait_for(lambda: _step_towards(commands, probe, target, closure), 30.0)
 
     drive("right/plate_pregrasp", 0.0)
     drive("right/plate_pregrasp", 1.0)
-    assert wait_until(lambda: _held_by(probe, "plate") == "right_gripper")
+    assert wait_for(lambda: _held_by(probe, "plate") == "right_gripper", 10.0)
     before = _position(probe, "plate")
     drive("right/plate_lift", 1.0)
     after = _position(probe, "plate")
     assert after[2] - before[2] == pytest.approx(0.20, abs=2e-3)
     gripper = description.named_poses["right/plate_lift"]
     hand.put(HumanHand(action="move", pose=(*gripper[:3], 1.0, 0.0, 0.0, 0.0)))
-    moved_at = probe.latest().stamp
-    assert wait_until(lambda: probe.latest().stamp > moved_at + 2.0)  # 0.7 m at 0.5 m/s
+    moved_at = probe.latest(TOPICS.joint_state).stamp
+    assert wait_for(
+        lambda: probe.latest(TOPICS.joint_state).stamp > moved_at + 2.0, 10.0
+    )  # 0.7 m at 0.5 m/s
     hand.put(HumanHand(action="take", object="plate"))
-    assert wait_until(lambda: _held_by(probe, "plate") == "human")
+    assert wait_for(lambda: _held_by(probe, "plate") == "human", 10.0)
     hand.put(HumanHand(action="move", pose=(1.2, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0)))
-    assert wait_until(lambda: _position(probe, "plate")[0] > 1.0)
+    assert wait_for(lambda: _position(probe, "plate")[0] > 1.0, 10.0)
 
 
-def _step_towards(commands, probe: Probe, target: dict[str, float], closure: float) -> bool:
+def _step_towards(commands, probe: Recorder, target: dict[str, float], closure: float) -> bool:
     """One proportional step towards ``target``; True once there and the gripper settled."""
-    state = probe.latest()
+    state = probe.latest(TOPICS.joint_state)
     error = {name: target[name] - state.positions[state.names.index(name)] for name in target}
     gripper = state.grippers["right_gripper"]
     if max(abs(value) for value in error.values()) < 1e-4 and abs(gripper - closure) < 1e-3:
@@ -161,15 +168,15 @@ def _step_towards(commands, probe: Probe, target: dict[str, float], closure: flo
     return False
 
 
-def _objects(probe: Probe) -> dict:
-    return {item.name: item for item in probe.latest_objects().objects}
+def _objects(probe: Recorder) -> dict:
+    return {item.name: item for item in probe.latest(TOPICS.world_objects).objects}
 
 
-def _held_by(probe: Probe, name: str) -> str | None:
+def _held_by(probe: Recorder, name: str) -> str | None:
     return _objects(probe)[name].held_by
 
 
-def _position(probe: Probe, name: str) -> tuple[float, float, float]:
+def _position(probe: Recorder, name: str) -> tuple[float, float, float]:
     return _objects(probe)[name].position
 
 
