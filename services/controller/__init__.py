@@ -1,36 +1,65 @@
 """Task-priority control of Baxter's two arms (Simetti & Casalino): tasks with smooth
-activation, a strict cascade of QPs (DAQP or ProxQP), the paper's robot commands, and the
-``controller`` service that runs them against a backend's joint state."""
+activation, a strict cascade of QPs (DAQP or ProxQP), the paper's robot commands, the
+control step (:class:`ControlLoop`) and the ``controller`` service that runs it on the bus."""
 
 from .cascade import Cascade, CascadeResult
-from .cell import GRASP_POINTS, GRIPPER_DOWN, Cell, CellError, Grasp, se3_from_pose
-from .commander import Commander, CommandRejected, Report, Snapshot, Tolerances
+from .cell import GRASP_POINTS, GRIPPER_DOWN, Cell, Grasp, se3_from_pose
+from .commander import Commander, Report, ReportStatus, Snapshot, Tolerances
 from .daqp_solver import DaqpSolver
 from .dual_arm import DualArmController, DualArmGains
+from .errors import (
+    CellError,
+    ControllerError,
+    ControlTaskError,
+    ModelError,
+    QPSolverError,
+    RobotCommandRejected,
+)
 from .hierarchical_solver import HierarchicalProblem, HierarchicalSolver
 from .hierarchy import Hierarchy
 from .joint_limit_task import JointLimitTask
+from .loop import (
+    NO_JOINT_STATE,
+    OBJECTS_STALE_AFTER_S,
+    STALE_AFTER_S,
+    STALE_WAIT_S,
+    Arrival,
+    ControlLoop,
+    ControlStats,
+    ControlStep,
+    StampedStream,
+)
 from .manipulability_task import ManipulabilityTask, manipulability
-from .model import HOME_POSTURE, FrameKinematics, ModelError, RobotModel
+from .model import HOME_POSTURE, FrameKinematics, RobotModel
 from .pose_task import PoseTask, pose_error, saturate
 from .posture_task import PostureTask
 from .proxqp_solver import ProxqpSolver
 from .reach import Reach, ReachChecker
 from .relative_pose_task import RelativePoseTask
-from .solver import QPProblem, QPSolution, QPSolver, QPSolverError
+from .solver import QPProblem, QPSolution, QPSolver
 from .table_task import TableTask
-from .task import EqualityTask, InequalityTask, Task, TaskError, TaskRows, smooth_step
+from .task import ControlTask, EqualityTask, InequalityTask, TaskRows, smooth_step
 
 __all__ = [
     "GRASP_POINTS",
     "GRIPPER_DOWN",
     "HOME_POSTURE",
+    "NO_JOINT_STATE",
+    "OBJECTS_STALE_AFTER_S",
+    "STALE_AFTER_S",
+    "STALE_WAIT_S",
+    "Arrival",
     "Cascade",
     "CascadeResult",
     "Cell",
     "CellError",
-    "CommandRejected",
     "Commander",
+    "ControlLoop",
+    "ControlStats",
+    "ControlStep",
+    "ControlTask",
+    "ControlTaskError",
+    "ControllerError",
     "DaqpSolver",
     "DualArmController",
     "DualArmGains",
@@ -55,11 +84,12 @@ __all__ = [
     "ReachChecker",
     "RelativePoseTask",
     "Report",
+    "ReportStatus",
+    "RobotCommandRejected",
     "RobotModel",
     "Snapshot",
+    "StampedStream",
     "TableTask",
-    "Task",
-    "TaskError",
     "TaskRows",
     "Tolerances",
     "manipulability",

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -23,6 +24,7 @@ from tandem.baxter import ARM_JOINTS
 from .cascade import Cascade
 from .daqp_solver import DaqpSolver
 from .dual_arm import DualArmController
+from .errors import ControllerError
 from .hierarchy import Hierarchy
 from .joint_limit_task import JointLimitTask
 from .model import RobotModel
@@ -48,7 +50,7 @@ SOLVERS: dict[str, Callable[[], QPSolver]] = {"daqp": DaqpSolver, "proxqp": Prox
 def make_targets(model: RobotModel, scenario: str, count: int = TARGETS) -> list[pin.SE3]:
     """The peers' reachable targets: hand poses of seeded random configurations."""
     if scenario not in SCENARIOS:
-        raise ValueError(f"scenario {scenario!r}: expected one of {SCENARIOS}")
+        raise ControllerError(f"scenario {scenario!r}: expected one of {SCENARIOS}")
     rng = np.random.default_rng(SEED)
     middle, half = (model.lower + model.upper) / 2, (model.upper - model.lower) / 2
     targets = []
@@ -76,17 +78,30 @@ def _run_cascade(solver: QPSolver, scenario: str) -> dict:
     posture = PostureTask(model, START, gain=1.0 / DT)
     hierarchy = Hierarchy([[pose], [posture]], JointLimitTask(gain=0.5 / DT))
     cascade = Cascade(solver)
+
+    def step(q: np.ndarray) -> np.ndarray:
+        model.update(q)
+        return cascade.solve(hierarchy, model, DT).velocity
+
+    def pose_of(q: np.ndarray) -> pin.SE3:
+        model.update(q)
+        return model.frame_pose(FRAME)
+
     result = _drive(
         model.lower,
         model.upper,
         model.velocity_limit,
         targets,
         pose.set_target,
-        lambda q: (model.update(q), cascade.solve(hierarchy, model, DT).velocity)[1],
-        lambda q: (model.update(q), model.frame_pose(FRAME))[1],
+        step,
+        pose_of,
         lambda: cascade.failures,
     )
     return {**result, "fallbacks": cascade.fallbacks}
+
+
+def _run_solver(name: str, scenario: str) -> dict:
+    return _run_cascade(SOLVERS[name](), scenario)
 
 
 def _run_pink(scenario: str) -> dict:
@@ -220,10 +235,10 @@ def run_benchmark(
     change on the machine hits every contender alike.
     """
     if rounds < 1:
-        raise ValueError(f"rounds {rounds}: need at least 1")
+        raise ControllerError(f"rounds {rounds}: need at least 1")
     unknown = [name for name in solvers if name not in SOLVERS]
     if unknown:
-        raise ValueError(f"unknown solvers {unknown}; known: {sorted(SOLVERS)}")
+        raise ControllerError(f"unknown solvers {unknown}; known: {sorted(SOLVERS)}")
     try:
         import pink  # noqa: F401
         import qpsolvers  # noqa: F401
@@ -233,8 +248,7 @@ def run_benchmark(
         pink_available = False
     report: dict = {"dt_s": DT, "steps_per_target": STEPS_PER_TARGET, "scenarios": {}}
     contenders: dict[str, Callable[[str], dict]] = {
-        name: (lambda scenario, name=name: _run_cascade(SOLVERS[name](), scenario))
-        for name in solvers
+        name: partial(_run_solver, name) for name in solvers
     }
     if pink_available:
         contenders["pink_daqp"] = _run_pink

@@ -7,11 +7,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .errors import ControllerError
 from .hierarchical_solver import HierarchicalProblem, HierarchicalSolver
 from .hierarchy import Hierarchy
 from .model import RobotModel
 from .solver import QPProblem, QPSolver
-from .task import Task, TaskRows
+from .task import ControlTask, TaskRows
 
 __all__ = ["Cascade", "CascadeResult"]
 
@@ -71,7 +72,9 @@ class Cascade:
         native: bool = True,
     ) -> None:
         if not damping > 0 or not tolerance > 0:
-            raise ValueError(f"cascade: damping {damping} and tolerance {tolerance} must be > 0")
+            raise ControllerError(
+                f"cascade: damping {damping} and tolerance {tolerance} must be > 0"
+            )
         self.solver = solver
         self.damping = damping
         self.tolerance = tolerance
@@ -82,11 +85,11 @@ class Cascade:
     def solve(self, hierarchy: Hierarchy, model: RobotModel, dt: float) -> CascadeResult:
         """Joint velocities for the configuration of ``model`` and a step of ``dt`` [s]."""
         if not dt > 0:
-            raise ValueError(f"cascade: dt {dt} must be > 0")
+            raise ControllerError(f"cascade: dt {dt} must be > 0")
         lower, upper = hierarchy.joint_limits.velocity_bounds(model, dt)
         levels = [_level_rows(level, model, dt) for level in hierarchy.partition]
         if self.hierarchical is not None:
-            x = self._solve_at_once(levels, lower, upper)
+            x = self._solve_at_once(self.hierarchical, levels, lower, upper)
             if x is not None:  # onto the bounds exactly (DAQP meets them to about 1e-6)
                 np.maximum(x, lower, out=x)
                 return CascadeResult(np.minimum(x, upper, out=x), len(levels), None, "solved")
@@ -94,9 +97,13 @@ class Cascade:
         return self._solve_by_level(levels, lower, upper)
 
     def _solve_at_once(
-        self, levels: list[_Level], lower: np.ndarray, upper: np.ndarray
+        self,
+        solver: HierarchicalSolver,
+        levels: list[_Level],
+        lower: np.ndarray,
+        upper: np.ndarray,
     ) -> np.ndarray | None:
-        """Every level in one call of the hierarchical solver; None if it fails."""
+        """Every level in one call of ``solver``; None if it fails."""
         rows, lowers, uppers, shape = [], [lower], [upper], []
         for equalities, inequalities in levels:
             counts = [0, 0]
@@ -113,7 +120,7 @@ class Cascade:
         problem = HierarchicalProblem(
             np.concatenate(rows), np.concatenate(lowers), np.concatenate(uppers), tuple(shape)
         )
-        return self.hierarchical.solve_hierarchy(problem).x  # type: ignore[union-attr]
+        return solver.solve_hierarchy(problem).x
 
     def _solve_by_level(
         self, levels: list[_Level], lower: np.ndarray, upper: np.ndarray
@@ -134,8 +141,9 @@ class Cascade:
                 return CascadeResult(x, index - 1, index, solution.status)
             x = solution.x[:n]
             if index < last:
-                for jacobian, row_lower, row_upper in (equality, inequality):
-                    if jacobian is not None:
+                for rows in (equality, inequality):
+                    if rows is not None:
+                        jacobian, row_lower, row_upper = rows
                         achieved = jacobian @ x
                         kept.append(
                             (
@@ -158,9 +166,9 @@ class Cascade:
         kept: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
     ) -> QPProblem:
         """The QP of one level: variables x, then one slack per inequality row."""
-        slacks = 0 if inequality[0] is None else inequality[0].shape[0]
+        slacks = 0 if inequality is None else inequality[0].shape[0]
         size = n + slacks
-        if equality[0] is not None:
+        if equality is not None:
             jacobian, reference, _ = equality
             hessian = jacobian.T @ jacobian
             hessian.flat[:: n + 1] += self.damping
@@ -175,7 +183,7 @@ class Cascade:
         kept_rows = [rows for rows, _, _ in kept]
         g_lower = [row_lower for _, row_lower, _ in kept]
         g_upper = [row_upper for _, _, row_upper in kept]
-        if slacks:
+        if inequality is not None:
             jacobian, row_lower, row_upper = inequality
             hessian = np.block(
                 [[hessian, np.zeros((n, slacks))], [np.zeros((slacks, n)), np.eye(slacks)]]
@@ -200,14 +208,14 @@ def _empty_rows(size: int) -> np.ndarray:
     return np.zeros((0, size))
 
 
-_Rows = tuple[np.ndarray, np.ndarray, np.ndarray] | tuple[None, None, None]
+_Rows = tuple[np.ndarray, np.ndarray, np.ndarray] | None
 
 
 _Level = tuple[list[TaskRows], list[TaskRows]]
 
 
 def _level_rows(
-    level: tuple[tuple[Task, ...], tuple[Task, ...]], model: RobotModel, dt: float
+    level: tuple[tuple[ControlTask, ...], tuple[ControlTask, ...]], model: RobotModel, dt: float
 ) -> _Level:
     """The rows of the equality tasks and the active rows of the inequality tasks of one
     level (given as its equality and inequality tasks)."""
@@ -232,9 +240,9 @@ def _level_rows(
 
 def _stack(parts: list[TaskRows], equality: bool) -> _Rows:
     """(Jacobian, reference, reference) of equality rows or (Jacobian, lower, upper) of
-    inequality rows, stacked; ``(None, None, None)`` for no row."""
+    inequality rows, stacked; None for no row."""
     if not parts:
-        return None, None, None
+        return None
     if len(parts) == 1:
         jacobian, lower, upper, _ = parts[0]
         return jacobian, lower, lower if equality else upper

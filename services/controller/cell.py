@@ -10,11 +10,12 @@ import pinocchio as pin
 
 from tandem.messages import BackendDescription, ObjectPose
 
+from .errors import CellError
+
 __all__ = [
     "GRASP_POINTS",
     "GRIPPER_DOWN",
     "Cell",
-    "CellError",
     "Grasp",
     "se3_from_pose",
 ]
@@ -30,10 +31,6 @@ GRASP_POINTS: dict[str, tuple[tuple[float, float, float], ...]] = {
 }
 # Gripper frame orientation for a grasp: z (the approach axis) pointing down.
 GRIPPER_DOWN = pin.Quaternion(0.0, 0.0, 1.0, 0.0).toRotationMatrix()  # (w, x, y, z)
-
-
-class CellError(ValueError):
-    """A command names a pose or object the cell does not have, or a pose is unusable."""
 
 
 class Grasp(NamedTuple):

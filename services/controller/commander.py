@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -21,17 +21,18 @@ import pinocchio as pin
 from tandem.baxter import ARMS, GRIPPER_FRAMES, GRIPPERS
 from tandem.messages import ObjectPose, RobotCommand
 
-from .cell import Cell, CellError, se3_from_pose
+from .cell import Cell, se3_from_pose
 from .dual_arm import DualArmController
+from .errors import CellError, ControllerError, RobotCommandRejected
 from .pose_task import pose_error
 from .reach import ReachChecker
 
 __all__ = [
     "CLOSED",
     "OPEN",
-    "CommandRejected",
     "Commander",
     "Report",
+    "ReportStatus",
     "Snapshot",
     "Tolerances",
 ]
@@ -44,15 +45,15 @@ RETREAT_M = 0.10  # how far a gripper backs off along its approach axis after le
 HISTORY = 4096  # command ids remembered for re-sent commands
 
 
-class CommandRejected(ValueError):
-    """A command cannot be carried out; it never moves the robot."""
+ReportStatus = Literal["accepted", "running", "succeeded", "failed", "cancelled"]
+"""The statuses of :class:`~tandem.messages.RobotFeedback`."""
 
 
 class Report(NamedTuple):
     """Feedback to publish: ``status`` of command ``id``, and why."""
 
     id: str
-    status: str
+    status: ReportStatus
     reason: str = ""
 
 
@@ -121,7 +122,7 @@ class Commander:
         tolerances: Tolerances = DEFAULT_TOLERANCES,
     ) -> None:
         if not default_timeout_s > 0:
-            raise ValueError(f"default_timeout_s {default_timeout_s} must be > 0")
+            raise ControllerError(f"default_timeout_s {default_timeout_s} must be > 0")
         self.controller = controller
         self.model = controller.model
         self.cell = cell
@@ -191,7 +192,7 @@ class Commander:
             return [*reports, self._record(Report(command.id, "succeeded"))]
         try:
             action = self._plan(command, arms, snapshot)
-        except (CommandRejected, CellError) as error:
+        except (RobotCommandRejected, CellError) as error:
             return [self._record(Report(command.id, "failed", f"rejected: {error}"))]
         reports = self._cancel(action.arms, f"pre-empted by {command.id}")
         for arm in action.arms:
@@ -202,7 +203,7 @@ class Commander:
         return reports
 
     def _plan(self, command: RobotCommand, arms: tuple[str, ...], snapshot: Snapshot) -> _Action:
-        """Validates ``command`` and builds its action; raises CommandRejected or CellError."""
+        """Validates ``command`` and builds its action; raises RobotCommandRejected or CellError."""
         timeout = command.timeout_s if command.timeout_s is not None else self.default_timeout_s
         action = _Action(command, arms, snapshot.now + timeout, phase="move")
         kind = command.command
@@ -216,11 +217,11 @@ class Commander:
             action.arms, action.targets = self._position_targets(command, arms)
         elif kind == "grasp":
             if command.object is None:
-                raise CommandRejected("grasp needs an object")
+                raise RobotCommandRejected("grasp needs an object")
             self.cell.check_object(command.object)
             pose = snapshot.objects.get(command.object)
             if pose is None:
-                raise CommandRejected(f"no pose of {command.object!r} from the backend yet")
+                raise RobotCommandRejected(f"no pose of {command.object!r} from the backend yet")
             action.object = command.object
             for arm in arms:
                 gripper = self.model.frame_pose(GRIPPER_FRAMES[arm]).translation
@@ -229,16 +230,18 @@ class Commander:
             action.phase = "open"
         elif kind == "handover":
             if len(arms) != 1:
-                raise CommandRejected("handover is done by one arm")
+                raise RobotCommandRejected("handover is done by one arm")
             held = command.object or self.held[arms[0]]
             if held is None or self.held[arms[0]] != held:
-                raise CommandRejected(f"the {arms[0]} gripper does not hold {held or 'anything'}")
+                raise RobotCommandRejected(
+                    f"the {arms[0]} gripper does not hold {held or 'anything'}"
+                )
             action.object = held
             action.targets[arms[0]] = self.cell.pose(arms[0], "handover")
         for arm, target in action.targets.items():
             reach = self.reach.check(arm, target, snapshot.q[self._indices[arm]])
             if not reach.reachable:
-                raise CommandRejected(
+                raise RobotCommandRejected(
                     f"{arm} arm cannot reach the target (stops {reach.position_error * 1e3:.0f}"
                     f" mm, {reach.rotation_error:.2f} rad short within the limits)"
                 )
@@ -247,22 +250,22 @@ class Commander:
     def _position_targets(
         self, command: RobotCommand, arms: tuple[str, ...]
     ) -> tuple[tuple[str, ...], dict[str, pin.SE3]]:
-        if (command.pose is None) == (command.target is None):
-            raise CommandRejected("position needs exactly one of pose and target")
+        pose, target = command.pose, command.target
         shared = self._shared_object()
         moving = ARMS if shared is not None and any(self.held[arm] for arm in arms) else arms
-        targets: dict[str, pin.SE3] = {}
-        for arm in moving:
-            if command.target is not None:
-                if arm in arms:
-                    targets[arm] = se3_from_pose(command.target, "target")
-            elif arm in arms or self.cell.has_pose(arm, command.pose):
-                targets[arm] = self.cell.pose(arm, command.pose)
-        return moving, targets
+        if target is not None and pose is None:
+            return moving, {arm: se3_from_pose(target, "target") for arm in arms}
+        if pose is not None and target is None:
+            return moving, {
+                arm: self.cell.pose(arm, pose)
+                for arm in moving
+                if arm in arms or self.cell.has_pose(arm, pose)
+            }
+        raise RobotCommandRejected("position needs exactly one of pose and target")
 
     # --- phases ----------------------------------------------------------------------------
 
-    def _advance(self, action: _Action, snapshot: Snapshot) -> tuple[str, str] | None:
+    def _advance(self, action: _Action, snapshot: Snapshot) -> tuple[ReportStatus, str] | None:
         """Moves ``action`` on; returns (final status, reason) when it is over."""
         kind = action.command.command
         if snapshot.now > action.deadline:
@@ -367,7 +370,7 @@ class Commander:
                 self.controller.release(arm)
         self.controller.hold_object(self._shared_object() is not None)
 
-    def _finish(self, action: _Action, status: str, reason: str) -> Report:
+    def _finish(self, action: _Action, status: ReportStatus, reason: str) -> Report:
         for arm in action.arms:
             if self.running.get(arm) is action:
                 del self.running[arm]

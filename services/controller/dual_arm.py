@@ -19,7 +19,7 @@ from .posture_task import PostureTask
 from .relative_pose_task import RelativePoseTask
 from .solver import QPSolver
 from .table_task import TableTask
-from .task import Task
+from .task import ControlTask
 
 __all__ = ["DualArmController", "DualArmGains"]
 
@@ -77,7 +77,7 @@ class DualArmController:
         self.gains = gains
         self.cascade = Cascade(solver)
         self.joint_limits = JointLimitTask(margin=gains.joint_margin)
-        self.safety: list[Task] = []
+        self.safety: list[ControlTask] = []
         self.poses: dict[str, PoseTask] = {}
         for arm in ARMS:
             frame = GRIPPER_FRAMES[arm]

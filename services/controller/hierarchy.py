@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 
+from .errors import ControlTaskError
 from .joint_limit_task import JointLimitTask
-from .task import EqualityTask, Task, TaskError
+from .task import ControlTask, EqualityTask
 
 __all__ = ["Hierarchy"]
 
@@ -19,16 +20,18 @@ class Hierarchy:
             the velocity limits, which are always applied).
 
     Raises:
-        TaskError: When a task appears twice.
+        ControlTaskError: When a task appears twice.
     """
 
     def __init__(
-        self, levels: Sequence[Sequence[Task]], joint_limits: JointLimitTask | None = None
+        self, levels: Sequence[Sequence[ControlTask]], joint_limits: JointLimitTask | None = None
     ) -> None:
-        self.levels: tuple[tuple[Task, ...], ...] = tuple(tuple(level) for level in levels if level)
+        self.levels: tuple[tuple[ControlTask, ...], ...] = tuple(
+            tuple(level) for level in levels if level
+        )
         self.joint_limits = joint_limits or JointLimitTask()
         # (equality tasks, inequality tasks) of each level, split once rather than per step
-        self.partition: tuple[tuple[tuple[Task, ...], tuple[Task, ...]], ...] = tuple(
+        self.partition: tuple[tuple[tuple[ControlTask, ...], tuple[ControlTask, ...]], ...] = tuple(
             (
                 tuple(task for task in level if isinstance(task, EqualityTask)),
                 tuple(task for task in level if not isinstance(task, EqualityTask)),
@@ -38,9 +41,9 @@ class Hierarchy:
         names = [task.name for task in self.tasks()]
         repeated = sorted({name for name in names if names.count(name) > 1})
         if repeated:
-            raise TaskError(f"hierarchy: tasks {repeated} appear more than once")
+            raise ControlTaskError(f"hierarchy: tasks {repeated} appear more than once")
 
-    def tasks(self) -> Iterator[Task]:
+    def tasks(self) -> Iterator[ControlTask]:
         """Every task of the levels, in priority order."""
         for level in self.levels:
             yield from level

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import ControlTaskError
 from .model import RobotModel
 from .task import InequalityTask, TaskRows
 
@@ -34,10 +35,10 @@ class JointLimitTask(InequalityTask):
     def __init__(self, band: float = 0.2, gain: float = 10.0, margin: float = 0.0) -> None:
         super().__init__(band, gain)
         if margin < 0:
-            raise ValueError(f"joint limits: margin {margin} must be >= 0")
+            raise ControlTaskError(f"joint limits: margin {margin} must be >= 0")
         self.margin = margin
         self._model: RobotModel | None = None
-        self._constants: _Sides = ()  # type: ignore[assignment]
+        self._constants: _Sides | None = None
 
     def velocity_bounds(self, model: RobotModel, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) joint velocity bounds [rad/s] for a step of ``dt`` [s].
@@ -74,11 +75,11 @@ class JointLimitTask(InequalityTask):
         """For ``model`` (computed once): the 2n x n map and the offset from ``q`` to the
         margins of both sides, the velocity limit of each side (as floats, negated, and as it
         is), and the bounds far from every limit (the velocity limits)."""
-        if self._model is not model:
+        constants = self._constants
+        if constants is None or self._model is not model:
             n = model.size
-            self._model = model
             limit = np.concatenate((model.velocity_limit, model.velocity_limit))
-            self._constants = (
+            constants = (
                 np.vstack((np.eye(n), -np.eye(n))),
                 np.concatenate((-(model.lower + self.margin), model.upper - self.margin)),
                 limit.tolist(),
@@ -86,7 +87,8 @@ class JointLimitTask(InequalityTask):
                 limit,
                 (-model.velocity_limit, model.velocity_limit.copy()),
             )
-        return self._constants
+            self._model, self._constants = model, constants
+        return constants
 
     def error(self, model: RobotModel) -> np.ndarray:
         below = model.q - (model.lower + self.margin)

@@ -8,6 +8,7 @@ import numpy as np
 
 from tandem.baxter import ARM_JOINTS
 
+from .errors import ControlTaskError
 from .model import RobotModel
 from .task import InequalityTask, TaskRows
 
@@ -41,7 +42,7 @@ class ManipulabilityTask(InequalityTask):
     ) -> None:
         super().__init__(band, gain)
         if not minimum > 0:
-            raise ValueError(f"manipulability {frame}: minimum {minimum} must be > 0")
+            raise ControlTaskError(f"manipulability {frame}: minimum {minimum} must be > 0")
         model.frame_id(frame)
         self.name = f"manipulability:{frame}"
         self.frame = frame

@@ -11,7 +11,9 @@ import pinocchio as pin
 
 from tandem.baxter import ARM_JOINTS, ARMS, urdf_path
 
-__all__ = ["HOME_POSTURE", "FrameKinematics", "ModelError", "RobotModel"]
+from .errors import ModelError
+
+__all__ = ["HOME_POSTURE", "FrameKinematics", "RobotModel"]
 
 # The home posture [rad] of `initialise` and of the posture task: the sim scene's initial
 # configuration (services/sim/workcell.yaml), arms mirrored (s0, e0, w0, w2 change sign).
@@ -24,10 +26,6 @@ HOME_POSTURE: dict[str, float] = {
         for joint, value, sign in zip(ARM_JOINTS["left"], _RIGHT_HOME, _MIRROR, strict=True)
     },
 }
-
-
-class ModelError(ValueError):
-    """A joint or frame name, or a configuration, does not fit the model."""
 
 
 class FrameKinematics(NamedTuple):

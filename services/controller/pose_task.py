@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from .errors import ControlTaskError
 from .model import RobotModel
-from .task import EqualityTask, TaskError, TaskRows
+from .task import EqualityTask, TaskRows
 
 __all__ = ["PoseTask", "pose_error", "saturate"]
 
@@ -35,7 +36,7 @@ class PoseTask(EqualityTask):
         max_angular_speed: float = np.inf,
     ) -> None:
         if not gain > 0 or not max_linear_speed > 0 or not max_angular_speed > 0:
-            raise TaskError(f"pose task {frame}: gain and speed caps must be > 0")
+            raise ControlTaskError(f"pose task {frame}: gain and speed caps must be > 0")
         self.name = f"pose:{frame}"
         self.frame = frame
         self.gain = gain
@@ -47,7 +48,7 @@ class PoseTask(EqualityTask):
     def set_target(self, target: pin.SE3) -> None:
         """Sets the target placement (world frame)."""
         if not (np.all(np.isfinite(target.translation)) and np.all(np.isfinite(target.rotation))):
-            raise TaskError(f"{self.name}: target is not finite")
+            raise ControlTaskError(f"{self.name}: target is not finite")
         self.target = target.copy()
         self._position = target.translation.copy()
         self._rotation = target.rotation.copy()

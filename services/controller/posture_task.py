@@ -6,8 +6,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .errors import ControlTaskError
 from .model import RobotModel
-from .task import EqualityTask, TaskError, TaskRows
+from .task import EqualityTask, TaskRows
 
 __all__ = ["PostureTask"]
 
@@ -30,7 +31,7 @@ class PostureTask(EqualityTask):
         joints: Sequence[str] | None = None,
     ) -> None:
         if not gain > 0:
-            raise TaskError(f"posture: gain {gain} must be > 0")
+            raise ControlTaskError(f"posture: gain {gain} must be > 0")
         self.indices = np.array(
             [model.index(joint) for joint in joints] if joints else range(model.size)
         )
@@ -45,7 +46,9 @@ class PostureTask(EqualityTask):
         """Sets the reference configuration [rad] (one value per controlled joint)."""
         target = np.asarray(target, dtype=float)
         if target.shape != (self._selection.shape[1],) or not np.all(np.isfinite(target)):
-            raise TaskError(f"{self.name}: target needs {self._selection.shape[1]} finite values")
+            raise ControlTaskError(
+                f"{self.name}: target needs {self._selection.shape[1]} finite values"
+            )
         self.target = target.copy()
 
     def error(self, model: RobotModel) -> np.ndarray:

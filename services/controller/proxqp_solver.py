@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from proxsuite import proxqp
 
+from .errors import QPSolverError
 from .solver import QPProblem, QPSolution, QPSolver
 
 __all__ = ["ProxqpSolver"]
@@ -26,7 +27,7 @@ class ProxqpSolver(QPSolver):
         initial_guess: proxqp.InitialGuess = proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS,
     ) -> None:
         if not eps_abs > 0:
-            raise ValueError(f"eps_abs {eps_abs}: must be positive")
+            raise QPSolverError(f"eps_abs {eps_abs}: must be positive")
         self.eps_abs = eps_abs
         self.initial_guess = initial_guess
 

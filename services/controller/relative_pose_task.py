@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .errors import ControlTaskError
 from .model import RobotModel
 from .pose_task import pose_error
-from .task import EqualityTask, TaskError, TaskRows
+from .task import EqualityTask, TaskRows
 
 __all__ = ["RelativePoseTask"]
 
@@ -31,7 +32,9 @@ class RelativePoseTask(EqualityTask):
         self, leader: str, follower: str, relative: pin.SE3 | None = None, gain: float = 5.0
     ) -> None:
         if leader == follower or not gain > 0:
-            raise TaskError(f"relative pose {leader}->{follower}: need two frames and gain > 0")
+            raise ControlTaskError(
+                f"relative pose {leader}->{follower}: need two frames and gain > 0"
+            )
         self.name = f"relative:{leader}->{follower}"
         self.leader = leader
         self.follower = follower

@@ -7,11 +7,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["QPProblem", "QPSolution", "QPSolver", "QPSolverError"]
+from .errors import QPSolverError
 
-
-class QPSolverError(ValueError):
-    """A QP is malformed (shapes, NaN) or a solver name is unknown."""
+__all__ = ["QPProblem", "QPSolution", "QPSolver"]
 
 
 class QPProblem(NamedTuple):

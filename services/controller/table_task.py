@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import ControlTaskError
 from .model import RobotModel
 from .task import InequalityTask, TaskRows
 
@@ -31,7 +32,7 @@ class TableTask(InequalityTask):
     ) -> None:
         super().__init__(band, gain)
         if not np.isfinite(table_height) or clearance < 0:
-            raise ValueError(
+            raise ControlTaskError(
                 f"table task {frame}: table height {table_height}, clearance {clearance}"
             )
         self.name = f"table:{frame}"

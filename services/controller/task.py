@@ -7,13 +7,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .errors import ControlTaskError
 from .model import RobotModel
 
-__all__ = ["EqualityTask", "InequalityTask", "Task", "TaskError", "TaskRows", "smooth_step"]
-
-
-class TaskError(ValueError):
-    """A task was built with unusable parameters (names, gains, targets)."""
+__all__ = ["ControlTask", "EqualityTask", "InequalityTask", "TaskRows", "smooth_step"]
 
 
 class TaskRows(NamedTuple):
@@ -32,7 +29,7 @@ class TaskRows(NamedTuple):
     activation: np.ndarray
 
 
-class Task(ABC):
+class ControlTask(ABC):
     """A task of the hierarchy; :meth:`rows` is called once per control step."""
 
     name: str
@@ -46,11 +43,11 @@ class Task(ABC):
         """The task error at ``model``'s configuration (0 when the task is satisfied)."""
 
 
-class EqualityTask(Task):
+class EqualityTask(ControlTask):
     """Drives its error to zero: ``J qdot = gain * error`` (saturated), activation 1."""
 
 
-class InequalityTask(Task):
+class InequalityTask(ControlTask):
     """Keeps a scalar function of the configuration on one side of a threshold.
 
     Each row ``value >= minimum`` is active in the band ``[minimum, minimum + band]`` with a
@@ -67,7 +64,9 @@ class InequalityTask(Task):
 
     def __init__(self, band: float, gain: float) -> None:
         if not band > 0 or not gain > 0:
-            raise TaskError(f"{type(self).__name__}: band {band} and gain {gain} must be > 0")
+            raise ControlTaskError(
+                f"{type(self).__name__}: band {band} and gain {gain} must be > 0"
+            )
         self.band = band
         self.gain = gain
 

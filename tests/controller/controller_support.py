@@ -1,37 +1,30 @@
-"""Helpers of the controller tests: the commander closed-loop on the sim's kinematic backend,
-in process (no bus), with a clock that advances one control period per step."""
+"""Helpers of the controller tests: the service's control step (:class:`ControlLoop`) closed
+on the sim's kinematic backend, in process (no bus), with a clock that advances one control
+period per step."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from tandem.controller import (
-    Cell,
-    Commander,
-    DaqpSolver,
-    DualArmController,
-    ReachChecker,
-    Report,
-    RobotModel,
-    Snapshot,
-)
-from tandem.messages import HumanHand, JointCommand, RobotCommand
+from tandem.controller import Arrival, Cell, ControlLoop, ControlStep, DaqpSolver, Report
+from tandem.messages import HumanHand, RobotCommand
 from tandem.sim.service import create_backend
 
 PERIOD_S = 0.002
 
 
 class Loop:
-    """The service's control step, without the bus, against the real kinematic backend."""
+    """The library's control step against the real kinematic backend: every step gives it
+    the backend's joint state and objects as just arrived, sends its joint command and
+    steps the backend by one period."""
 
     def __init__(self) -> None:
         self.backend = create_backend("kinematic")
         self.cell = Cell(self.backend.describe())
-        self.model = RobotModel()
-        self.controller = DualArmController(self.model, DaqpSolver(), self.cell.table_height)
-        self.commander = Commander(
-            self.controller, self.cell, ReachChecker(DaqpSolver(), self.cell.table_height)
-        )
+        self.control = ControlLoop(self.cell, DaqpSolver(), PERIOD_S)
+        self.model = self.control.model
+        self.controller = self.control.controller
+        self.commander = self.control.commander
         self.now = 0.0
         self.reports: list[Report] = []
         self.max_speed_ratio = 0.0
@@ -42,26 +35,23 @@ class Loop:
         return np.array([state.positions[index[joint]] for joint in self.model.joints])
 
     def step(self, commands: list[RobotCommand] | None = None) -> list[Report]:
-        state = self.backend.joint_state()
-        objects = {item.name: item for item in self.backend.world_objects().objects}
-        snapshot = Snapshot(self.q(), state.grippers, objects, self.now)
-        reports = self.commander.step(snapshot, commands or [])
-        velocity = self.controller.step(snapshot.q, PERIOD_S).velocity
+        state = Arrival(self.backend.joint_state(), self.now)
+        output = self.control.step(self.now, state, self.backend.world_objects(), commands or [])
+        self.apply(output)
+        self.backend.step(PERIOD_S)
+        self.now += PERIOD_S
+        return output.reports
+
+    def apply(self, output: ControlStep) -> None:
+        """Records the step's feedback and sends its joint command to the backend."""
+        assert output.failure is None and output.bad_state is None, output
+        assert output.command is not None, output
+        velocity = np.array(output.command.velocities)
         self.max_speed_ratio = max(
             self.max_speed_ratio, float(np.max(np.abs(velocity) / self.model.velocity_limit))
         )
-        self.backend.command(
-            JointCommand(
-                stamp=state.stamp,
-                names=self.model.joints,
-                velocities=tuple(float(v) for v in velocity),
-                grippers=dict(self.commander.closure),
-            )
-        )
-        self.backend.step(PERIOD_S)
-        self.now += PERIOD_S
-        self.reports += reports
-        return reports
+        self.backend.command(output.command)
+        self.reports += output.reports
 
     def run(self, command: RobotCommand, limit_s: float = 20.0) -> list[Report]:
         """Sends ``command`` and steps until it is over; returns its reports."""

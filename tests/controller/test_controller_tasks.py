@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tandem.controller import (
+    ControlTaskError,
     JointLimitTask,
     ManipulabilityTask,
     ModelError,
@@ -17,7 +18,6 @@ from tandem.controller import (
     RelativePoseTask,
     RobotModel,
     TableTask,
-    TaskError,
     smooth_step,
 )
 
@@ -149,13 +149,13 @@ def test_bad_parameters_and_names_are_named() -> None:
         MODEL.frame_id("nose")
     with pytest.raises(ModelError, match="configuration"):
         MODEL.update(np.full(MODEL.size, np.nan))
-    with pytest.raises(TaskError, match="gain"):
+    with pytest.raises(ControlTaskError, match="gain"):
         PoseTask("right_gripper", gain=0.0)
-    with pytest.raises(TaskError, match="band"):
+    with pytest.raises(ControlTaskError, match="band"):
         TableTask("right_gripper", 0.0, band=-1.0)
-    with pytest.raises(TaskError, match="target"):
+    with pytest.raises(ControlTaskError, match="target"):
         PostureTask(MODEL, np.zeros(3))
-    with pytest.raises(TaskError, match="not finite"):
+    with pytest.raises(ControlTaskError, match="not finite"):
         PoseTask("right_gripper").set_target(pin.SE3(np.eye(3), np.array([np.nan, 0, 0])))
 
 

@@ -1,0 +1,267 @@
+"""The control step of the ``controller`` service, without the bus.
+
+A :class:`ControlLoop` owns the :class:`~tandem.controller.commander.Commander` and the
+dual-arm hierarchy. Each step takes the newest joint state (with its arrival time), the
+newest object list, the commands that came since the last step and the time, and returns
+the feedback to publish and one :class:`~tandem.messages.JointCommand` (or none).
+
+The time is given, never read: ``now`` and every arrival time are seconds on one monotonic
+clock (the wall clock in the service, a simulated one in tests).
+
+Staleness rules:
+
+- A joint state older than :data:`STALE_AFTER_S` is stale: zero velocity is commanded and
+  the running actions fail. Commands that arrive meanwhile wait for a fresh state for up to
+  :data:`STALE_WAIT_S` (or their timeout, if shorter), then are rejected.
+- A message of a :class:`StampedStream` whose stamp goes back while the stream is fresh is
+  dropped (a replay or a foreign publisher); once the stream went stale, any stamp starts a
+  new one (a restarted backend starts again at 0).
+- A step that raises fails the running actions and commands nothing; the next step goes on.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Generic, NamedTuple, TypeVar
+
+import numpy as np
+
+from tandem.messages import JointCommand, JointState, RobotCommand, WorldObjects
+
+from .cell import Cell
+from .commander import Commander, Report, Snapshot
+from .daqp_solver import DaqpSolver
+from .dual_arm import DualArmController
+from .errors import CellError
+from .model import RobotModel
+from .reach import ReachChecker
+from .solver import QPSolver
+
+__all__ = [
+    "NO_JOINT_STATE",
+    "OBJECTS_STALE_AFTER_S",
+    "STALE_AFTER_S",
+    "STALE_WAIT_S",
+    "Arrival",
+    "ControlLoop",
+    "ControlStats",
+    "ControlStep",
+    "StampedStream",
+]
+
+log = logging.getLogger("tandem.controller")
+
+STALE_AFTER_S = 0.050
+"""Joint state older than this [s since arrival] is stale: the controller stops."""
+OBJECTS_STALE_AFTER_S = 0.5
+"""An object list stream is new after this long without one [s] (30 Hz nominal)."""
+STALE_WAIT_S = 1.0
+"""A command that arrives while the joint state is stale waits this long for a fresh one [s]."""
+NO_JOINT_STATE = "no joint state yet"
+"""Why the controller is stale before the first joint state."""
+
+M = TypeVar("M", JointState, WorldObjects)
+
+
+class Arrival(NamedTuple, Generic[M]):
+    """A message and when it arrived [s, monotonic]."""
+
+    message: M
+    arrived: float
+
+
+class StampedStream(Generic[M]):
+    """The newest message of a stream stamped in backend time, and when it arrived.
+
+    Args:
+        fresh_s: How long after the newest arrival the stream still counts as fresh [s];
+            while it is, a stamp that goes back is dropped.
+    """
+
+    def __init__(self, fresh_s: float) -> None:
+        self.fresh_s = fresh_s
+        self.newest: Arrival[M] | None = None
+
+    def offer(self, message: M, now: float) -> str | None:
+        """Keeps ``message``, arrived at ``now`` [s], as the newest one; or returns why it was
+        dropped (its stamp is older than the newest one of a still fresh stream)."""
+        newest = self.newest
+        if newest is not None and now - newest.arrived <= self.fresh_s:
+            last = newest.message.stamp
+            if message.stamp < last:
+                return f"stamp: {message.stamp} s is older than the newest one, {last} s; dropped"
+        self.newest = Arrival(message, now)
+        return None
+
+
+class ControlStep(NamedTuple):
+    """What one control step gives to publish.
+
+    Attributes:
+        reports: Feedback on the commands, in order.
+        stamp: Backend time of the joint state the step worked on [s] (0 before the first);
+            the stamp of the feedback.
+        command: The joint command to send; None when there is no joint state yet, it lacks
+            a joint, or the step failed (the backend's deadman then holds the arms).
+        bad_state: Why the joint state could not be used (a joint missing), if so.
+        failure: Why the step failed (the running actions then fail), if it did.
+    """
+
+    reports: list[Report]
+    stamp: float
+    command: JointCommand | None
+    bad_state: str | None = None
+    failure: str | None = None
+
+
+@dataclass
+class ControlStats:
+    """Counts of control steps: ``steps`` that commanded the cascade's velocities,
+    ``stale_steps`` on a stale joint state, ``qp_failures`` where a level's QP failed."""
+
+    steps: int = 0
+    stale_steps: int = 0
+    qp_failures: int = 0
+
+
+class _Waiting(NamedTuple):
+    command: RobotCommand
+    arrived: float  # [s, monotonic]
+
+
+class ControlLoop:
+    """The controller's step: staleness, commands, the commander and the cascade.
+
+    Args:
+        cell: The backend's named poses, objects and table.
+        solver: QP solver of the live cascade.
+        period_s: Control period [s]: the step of every cascade solve.
+        model: The controlled joints (Baxter's 14 arm joints by default).
+
+    Raises:
+        CellError: The backend does not offer a joint of ``model``.
+    """
+
+    def __init__(
+        self, cell: Cell, solver: QPSolver, period_s: float, model: RobotModel | None = None
+    ) -> None:
+        self.model = model if model is not None else RobotModel()
+        missing = [joint for joint in self.model.joints if joint not in cell.joints]
+        if missing:
+            raise CellError(f"the backend does not offer joints {missing}")
+        self.cell = cell
+        self.period_s = period_s
+        self.controller = DualArmController(self.model, solver, cell.table_height)
+        self.commander = Commander(
+            self.controller, cell, ReachChecker(DaqpSolver(), cell.table_height)
+        )
+        self.stats = ControlStats()
+        self.stale = True
+        self.stale_reason = NO_JOINT_STATE
+        self._waiting: list[_Waiting] = []  # commands that came while the state was stale
+
+    @property
+    def waiting(self) -> int:
+        """Commands waiting for a fresh joint state."""
+        return len(self._waiting)
+
+    def running(self) -> list[str]:
+        """Ids of the commands being carried out, sorted."""
+        return sorted({action.command.id for action in self.commander.running.values()})
+
+    def step(
+        self,
+        now: float,
+        state: Arrival[JointState] | None,
+        objects: WorldObjects | None,
+        commands: Sequence[RobotCommand] = (),
+    ) -> ControlStep:
+        """One control step at ``now`` [s] on the newest joint state and object list, with
+        the commands that came since the last step. Never raises: a failure is reported in
+        the result."""
+        reports: list[Report] = []
+        try:
+            return self._step(now, state, objects, list(commands), reports)
+        except Exception as error:  # a failed step must not end the control loop
+            log.exception("control step failed")
+            reason = f"control step failed: {type(error).__name__}: {error}"
+            reports += self.commander.fail_running(reason)
+            stamp = state.message.stamp if state is not None else 0.0
+            return ControlStep(reports, stamp, None, failure=reason)
+
+    def _step(
+        self,
+        now: float,
+        arrival: Arrival[JointState] | None,
+        objects: WorldObjects | None,
+        commands: list[RobotCommand],
+        reports: list[Report],
+    ) -> ControlStep:
+        """:meth:`step`, adding its feedback to ``reports`` as it goes."""
+        if arrival is None or now - arrival.arrived > STALE_AFTER_S:
+            return self._stale_step(arrival, now, commands, reports)
+        state = arrival.message
+        index = {name: i for i, name in enumerate(state.names)}
+        try:
+            q = np.array([state.positions[index[joint]] for joint in self.model.joints])
+        except KeyError as error:
+            missing = f"joint state lacks joint {error.args[0]}"
+            return ControlStep(reports, state.stamp, None, bad_state=missing)
+        if self.stale:
+            self.stale = False
+            self.commander.hold_all()
+            log.info("joint state fresh again; %d waiting commands go ahead", len(self._waiting))
+            commands = [waiting.command for waiting in self._waiting] + commands
+            self._waiting = []
+        poses = {pose.name: pose for pose in objects.objects} if objects is not None else {}
+        reports += self.commander.step(Snapshot(q, state.grippers, poses, now), commands)
+        result = self.controller.step(q, self.period_s)
+        if result.failed_level is not None:
+            self.stats.qp_failures += 1
+        self.stats.steps += 1
+        command = JointCommand(
+            stamp=state.stamp,
+            names=self.model.joints,
+            velocities=tuple(float(v) for v in result.velocity),
+            grippers=dict(self.commander.closure),
+        )
+        return ControlStep(reports, state.stamp, command)
+
+    def _stale_step(
+        self,
+        arrival: Arrival[JointState] | None,
+        now: float,
+        commands: list[RobotCommand],
+        reports: list[Report],
+    ) -> ControlStep:
+        """No fresh joint state: zero velocity, fail what runs; new commands wait for a fresh
+        state for :data:`STALE_WAIT_S` (or their timeout, if shorter), then fail."""
+        self.stats.stale_steps += 1
+        age = NO_JOINT_STATE if arrival is None else f"{(now - arrival.arrived) * 1e3:.0f} ms old"
+        reason = f"joint state stale ({age}; limit {STALE_AFTER_S * 1e3:.0f} ms)"
+        reports += self.commander.fail_running(reason)
+        waiting = self._waiting + [_Waiting(command, now) for command in commands]
+        self._waiting = []
+        for entry in waiting:
+            timeout = entry.command.timeout_s
+            limit = STALE_WAIT_S if timeout is None else min(STALE_WAIT_S, timeout)
+            if now - entry.arrived <= limit:
+                self._waiting.append(entry)
+                continue
+            waited = f"waited {now - entry.arrived:.1f} s"
+            reports.append(Report(entry.command.id, "failed", f"rejected: {reason}, {waited}"))
+        if not self.stale:
+            log.warning("%s: commanding zero velocity", reason)
+            self.stale_reason = reason
+        self.stale = True
+        if arrival is None:
+            return ControlStep(reports, 0.0, None)
+        zero = JointCommand(
+            stamp=arrival.message.stamp,
+            names=self.model.joints,
+            velocities=(0.0,) * self.model.size,
+            grippers=dict(self.commander.closure),
+        )
+        return ControlStep(reports, arrival.message.stamp, zero)
