@@ -48,6 +48,7 @@ CALLS = {
     "subscribe": "subscribes",
     "on": "subscribes",
     "query": "queries",
+    "query_one": "queries",
     "queryable": "answers",
 }
 
