@@ -1,56 +1,72 @@
 """The AND/OR-graph cooperation planner (Darvish et al.): task model, optimal completion,
-event matching with hypotheses. A library; the Zenoh service is built on it."""
+event matching with hypotheses, and the cooperation around them (journal, dispatch, faults).
+A library; the Zenoh service (``service.py``) is an adapter over :class:`Cooperation`."""
 
-from .planner import (
-    MAX_HYPOTHESES,
-    Event,
-    HistoryEntry,
-    Mode,
-    NextAction,
-    Outcome,
-    Planner,
-    PlannerState,
-    Result,
-)
-from .search import Completion, CompletionSearch
-from .shipped import find_task, shipped_tasks
-from .task import (
+from .cooperation import Cooperation, Publication
+from .errors import JournalError, PlannerError, TaskError
+from .graph import (
     ActionMeaning,
     Agent,
     AgentKind,
     Command,
     Hyperarc,
+    HyperarcStep,
     Node,
-    Problem,
-    Step,
     Task,
-    TaskError,
-    check_task,
-    load_task,
-    task_from_dict,
-    task_from_yaml,
 )
+from .journal import (
+    CancelRecord,
+    DispatchRecord,
+    FeedbackRecord,
+    GestureRecord,
+    Journal,
+    Record,
+)
+from .planner import (
+    MAX_HYPOTHESES,
+    Event,
+    HistoryEntry,
+    Mode,
+    Outcome,
+    PlannedAction,
+    Planner,
+    PlannerSnapshot,
+    Result,
+)
+from .search import Completion, CompletionSearch
+from .shipped import find_task, shipped_tasks
+from .taskfile import Problem, check_task, load_task, task_from_dict, task_from_yaml
 
 __all__ = [
     "MAX_HYPOTHESES",
     "ActionMeaning",
     "Agent",
     "AgentKind",
+    "CancelRecord",
     "Command",
     "Completion",
     "CompletionSearch",
+    "Cooperation",
+    "DispatchRecord",
     "Event",
+    "FeedbackRecord",
+    "GestureRecord",
     "HistoryEntry",
     "Hyperarc",
+    "HyperarcStep",
+    "Journal",
+    "JournalError",
     "Mode",
-    "NextAction",
     "Node",
     "Outcome",
+    "PlannedAction",
     "Planner",
-    "PlannerState",
+    "PlannerError",
+    "PlannerSnapshot",
     "Problem",
+    "Publication",
+    "Record",
     "Result",
-    "Step",
     "Task",
     "TaskError",
     "check_task",

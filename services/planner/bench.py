@@ -22,7 +22,7 @@ from typing import Any
 import yaml
 
 from .planner import Event, Planner
-from .task import Task, task_from_dict, task_from_yaml
+from .taskfile import task_from_dict, task_from_yaml
 
 
 def assembly_lattice(parts: int, *, seed: int = 0) -> dict[str, Any]:
@@ -218,8 +218,3 @@ def format_report(report: dict[str, Any]) -> str:
             f"{row['remaining_cost']:g}"
         )
     return "\n".join(lines)
-
-
-def lattice_task(parts: int, *, seed: int = 0) -> Task:
-    """The validated subset-lattice task (see :func:`assembly_lattice`)."""
-    return task_from_dict(assembly_lattice(parts, seed=seed))

@@ -11,8 +11,10 @@ from typing import Any
 import yaml
 
 from .dot import to_dot
-from .planner import Event, NextAction, Planner, PlannerState
-from .task import Problem, Task, TaskError, check_task, load_task
+from .errors import TaskError
+from .graph import Task
+from .planner import Event, PlannedAction, Planner, PlannerSnapshot
+from .taskfile import Problem, check_task, load_task
 from .yamlsource import child_path, parse_yaml
 
 ERROR = 2
@@ -87,7 +89,7 @@ def _dot(arguments: argparse.Namespace) -> int:
     return 0
 
 
-def _replayed(arguments: argparse.Namespace) -> PlannerState | None:
+def _replayed(arguments: argparse.Namespace) -> PlannerSnapshot | None:
     """Loads the task, replays the events; prints the problems and returns None on error."""
     try:
         task = load_task(arguments.file)
@@ -106,14 +108,14 @@ def _replayed(arguments: argparse.Namespace) -> PlannerState | None:
     return planner.state()
 
 
-def _dispatchable(planner: Planner, event: Event) -> NextAction:
+def _dispatchable(planner: Planner, event: Event) -> PlannedAction:
     """The next action a ``started`` record means (its hyperarc may be left out)."""
     for action in planner.next_actions():
         if (action.agent, action.action) == (event.agent, event.action) and (
             event.hyperarc in (None, action.hyperarc)
         ):
             return action
-    return NextAction(event.agent, event.action, event.hyperarc or "")
+    return PlannedAction(event.agent, event.action, event.hyperarc or "")
 
 
 def read_events(path: str | Path, task: Task) -> list[tuple[str, Event, str]]:
@@ -174,12 +176,12 @@ def _record_fields(
     if hyperarc is not None and hyperarc not in task.hyperarc_index:
         problem(child_path(where, "hyperarc"), f"unknown hyperarc {hyperarc!r}")
         valid = False
-    if not valid:
+    if not (valid and isinstance(agent, str) and isinstance(action, str)):
         return None
     return status, Event(agent, action, hyperarc), str(record.get("reason", ""))
 
 
-def _text(state: PlannerState) -> str:
+def _text(state: PlannerSnapshot) -> str:
     cost = "none" if state.remaining_cost is None else f"{state.remaining_cost:g}"
     lines = [
         f"{state.task}: {'solved' if state.solved else 'not solved'}, mode {state.mode}, "

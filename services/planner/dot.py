@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import json
 
-from .planner import PlannerState
-from .task import Task
+from .graph import Task
+from .planner import PlannerSnapshot
 
 NODE_FILL = {"solved": "palegreen", "consumed": "gray80", "unsolved": "white"}
 HYPERARC_FILL = {"done": "palegreen", "blocked": "tomato", "active": "orange", "inactive": "white"}
@@ -16,7 +16,7 @@ def _quote(text: str) -> str:
     return json.dumps(text)  # a JSON string is a valid DOT string
 
 
-def to_dot(task: Task, state: PlannerState | None = None) -> str:
+def to_dot(task: Task, state: PlannerSnapshot | None = None) -> str:
     """The task as a DOT digraph: ellipses are nodes, boxes hyperarcs (children -> box ->
     parent). With ``state``: fills show labels, thick blue outlines the plan."""
     plan = set(() if state is None else state.plan)

@@ -1,11 +1,13 @@
 """The planner's journal: every accepted event, on disk before it takes effect.
 
-A journal is a JSON-lines file. Its first line is a header naming the task and the SHA-256 of
-the task file it was written for; every further line is one record with a running ``seq``.
-Records are appended, flushed and fsynced before the planner applies them, so a restarted
-planner that replays the journal is exactly where the previous one was. A journal for another
-task, or one with a malformed record, is an error naming the file and line; only a final line
-cut short by a crash while it was being written (so never applied) is discarded, with a warning.
+A journal is a JSON-lines file. Its first line is a header naming the format, its version
+(:data:`VERSION`), the task and the SHA-256 of the task file it was written for; every further
+line is one record with a running ``seq`` and a ``kind``. Records are appended, flushed and
+fsynced before the planner applies them, so a restarted planner that replays the journal is
+exactly where the previous one was. A journal of another format, version or task, or one
+with a malformed record, is an error naming the file and line; only a final line cut short by
+a crash while it was being written (so never applied) is discarded, with a warning. The format
+is documented in ``docs/planner.md``.
 """
 
 from __future__ import annotations
@@ -14,37 +16,119 @@ import hashlib
 import json
 import logging
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import IO, Any, Literal
+
+from tandem.messages import MessageError, RobotCommand
+
+from .errors import JournalError
+
+__all__ = [
+    "FORMAT",
+    "VERSION",
+    "CancelRecord",
+    "DispatchRecord",
+    "FeedbackRecord",
+    "GestureRecord",
+    "Journal",
+    "JournalError",
+    "Record",
+    "task_digest",
+]
 
 FORMAT = "tandem-planner-journal"
 VERSION = 1
-RecordKind = Literal["gesture", "dispatch", "feedback", "cancel"]
-KINDS: frozenset[str] = frozenset(("gesture", "dispatch", "feedback", "cancel"))
+
+FinalStatus = Literal["succeeded", "failed", "cancelled"]
+"""How a robot command ended (the controller's final feedback statuses)."""
 
 log = logging.getLogger("tandem.planner.journal")
 
 
-class JournalError(ValueError):
-    """A journal cannot be used; the message names the file and line."""
-
-
 @dataclass(frozen=True)
-class Record:
-    """One journaled event.
+class GestureRecord:
+    """A recognised gesture, applied as a human event.
 
     Attributes:
         seq: Position in the journal, from 1.
-        kind: ``gesture`` (a human action recognised), ``dispatch`` (a robot command sent),
-            ``feedback`` (a robot command finished) or ``cancel`` (a robot command withdrawn).
-        data: The event's fields (see :class:`~tandem.planner.service.PlannerService`).
+        label: Gesture label.
+        agent: The human agent it is applied to.
+        stream: ``source/wearer`` of the gesture, whose ``gesture_seq`` counts up.
+        gesture_seq: The gesture's own counter (repeats of it are dropped).
     """
 
     seq: int
-    kind: RecordKind
-    data: dict[str, Any]
+    label: str
+    agent: str
+    stream: str
+    gesture_seq: int
+
+
+@dataclass(frozen=True)
+class DispatchRecord:
+    """A robot action dispatched as a controller command.
+
+    Attributes:
+        seq: Position in the journal, from 1.
+        id: The command's id.
+        agent: The robot agent doing it.
+        action: The action's name.
+        hyperarc: The hyperarc's name.
+        command: The command sent (again, after a restart or a pause).
+    """
+
+    seq: int
+    id: str
+    agent: str
+    action: str
+    hyperarc: str
+    command: RobotCommand
+
+
+@dataclass(frozen=True)
+class FeedbackRecord:
+    """The end of a robot command.
+
+    Attributes:
+        seq: Position in the journal, from 1.
+        id: The command's id.
+        status: How it ended.
+        reason: Why it failed or was cancelled (empty otherwise).
+        withdrawn: It failed because the robot's state was unavailable: offered again
+            without using up a retry.
+    """
+
+    seq: int
+    id: str
+    status: FinalStatus
+    reason: str
+    withdrawn: bool = False
+
+
+@dataclass(frozen=True)
+class CancelRecord:
+    """A robot command withdrawn (its stop was sent) after a change of context.
+
+    Attributes:
+        seq: Position in the journal, from 1.
+        id: The withdrawn command's id.
+    """
+
+    seq: int
+    id: str
+
+
+Record = GestureRecord | DispatchRecord | FeedbackRecord | CancelRecord
+
+KINDS: dict[type[Record], str] = {
+    GestureRecord: "gesture",
+    DispatchRecord: "dispatch",
+    FeedbackRecord: "feedback",
+    CancelRecord: "cancel",
+}
+"""Record type -> the ``kind`` written for it."""
 
 
 def task_digest(path: Path) -> str:
@@ -58,7 +142,7 @@ class Journal:
     Use :meth:`open`, which checks the header (or writes a new one).
     """
 
-    def __init__(self, path: Path, records: list[Record], handle: Any) -> None:
+    def __init__(self, path: Path, records: list[Record], handle: IO[str]) -> None:
         self.path = path
         self.records = records
         self._handle = handle
@@ -76,7 +160,8 @@ class Journal:
                 start over.
 
         Raises:
-            JournalError: The journal is malformed or belongs to another task.
+            JournalError: The journal is malformed, of another version, or belongs to
+                another task.
         """
         path.parent.mkdir(parents=True, exist_ok=True)
         if fresh and path.exists():
@@ -89,10 +174,15 @@ class Journal:
         records = list(_read(path, header))
         return cls(path, records, path.open("a", encoding="utf-8"))
 
-    def append(self, kind: RecordKind, data: dict[str, Any]) -> Record:
-        """Writes one record durably (flush and fsync) and returns it."""
-        record = Record(self.next_seq, kind, data)
-        _write_line(self._handle, {"seq": record.seq, "kind": kind, **data})
+    def append(self, record: Record) -> Record:
+        """Writes one record durably (flush and fsync) and returns it.
+
+        Raises:
+            JournalError: ``record.seq`` is not :attr:`next_seq`.
+        """
+        if record.seq != self.next_seq:
+            raise JournalError(f"{self.path}: record {record.seq} given, {self.next_seq} is next")
+        _write_line(self._handle, _encode(record))
         self.records.append(record)
         self.next_seq += 1
         return record
@@ -101,7 +191,106 @@ class Journal:
         self._handle.close()
 
 
-def _write_line(handle: Any, data: dict[str, Any]) -> None:
+def _encode(record: Record) -> dict[str, Any]:
+    """The record's line, fields in the order version 1 writes them."""
+    line: dict[str, Any] = {"seq": record.seq, "kind": KINDS[type(record)]}
+    if isinstance(record, GestureRecord):
+        line |= {
+            "label": record.label,
+            "agent": record.agent,
+            "stream": record.stream,
+            "gesture_seq": record.gesture_seq,
+        }
+    elif isinstance(record, DispatchRecord):
+        line |= {
+            "id": record.id,
+            "agent": record.agent,
+            "action": record.action,
+            "hyperarc": record.hyperarc,
+            "command": record.command.to_dict(),
+        }
+    elif isinstance(record, FeedbackRecord):
+        line |= {"id": record.id, "status": record.status, "reason": record.reason}
+        if record.withdrawn:
+            line["withdrawn"] = True
+    else:
+        line["id"] = record.id
+    return line
+
+
+class _Fields:
+    """Takes typed fields out of one record's line; a wrong one is a :class:`JournalError`."""
+
+    def __init__(self, path: Path, number: int, kind: str, data: dict[str, Any]) -> None:
+        self.where = f"{path}:{number}: {kind} record"
+        self.data = data
+
+    def take(self, key: str, check: Callable[[object], bool], what: str) -> Any:
+        if key not in self.data:
+            raise JournalError(f"{self.where}: {key!r} is missing")
+        value = self.data.pop(key)
+        if not check(value):
+            raise JournalError(f"{self.where}: {key!r} must be {what}, not {value!r}")
+        return value
+
+    def text(self, key: str) -> str:
+        return self.take(key, lambda value: isinstance(value, str), "text")
+
+    def whole(self, key: str) -> int:
+        return self.take(key, lambda value: type(value) is int, "a whole number")
+
+    def flag(self, key: str) -> bool:
+        """An optional ``true``: left out when false."""
+        if key not in self.data:
+            return False
+        return self.take(key, lambda value: value is True, "true")
+
+    def done(self) -> None:
+        if self.data:
+            raise JournalError(f"{self.where}: unknown fields {', '.join(map(repr, self.data))}")
+
+
+def _decode(path: Path, number: int, seq: int, kind: str, data: dict[str, Any]) -> Record:
+    fields = _Fields(path, number, kind, data)
+    record: Record
+    if kind == "gesture":
+        record = GestureRecord(
+            seq,
+            fields.text("label"),
+            fields.text("agent"),
+            fields.text("stream"),
+            fields.whole("gesture_seq"),
+        )
+    elif kind == "dispatch":
+        command_id, agent, action, hyperarc = (
+            fields.text(key) for key in ("id", "agent", "action", "hyperarc")
+        )
+        try:
+            command = RobotCommand.from_dict(
+                fields.take("command", lambda value: isinstance(value, dict), "an object")
+            )
+        except MessageError as error:
+            raise JournalError(f"{fields.where}: {error}") from None
+        record = DispatchRecord(seq, command_id, agent, action, hyperarc, command)
+    elif kind == "feedback":
+        command_id = fields.text("id")
+        status = fields.take(
+            "status",
+            lambda value: value in ("succeeded", "failed", "cancelled"),
+            "succeeded, failed or cancelled",
+        )
+        reason = fields.text("reason")
+        withdrawn = fields.flag("withdrawn")
+        record = FeedbackRecord(seq, command_id, status, reason, withdrawn)
+    elif kind == "cancel":
+        record = CancelRecord(seq, fields.text("id"))
+    else:
+        raise JournalError(f"{path}:{number}: unknown record kind {kind!r}")
+    fields.done()
+    return record
+
+
+def _write_line(handle: IO[str], data: dict[str, Any]) -> None:
     handle.write(json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n")
     handle.flush()
     os.fsync(handle.fileno())
@@ -124,12 +313,16 @@ def _read(path: Path, expected: dict[str, Any]) -> Iterator[Record]:
     if not lines:
         raise JournalError(f"{path}:1: empty journal without a header")
     header = _parse(path, 1, lines[0])
-    for key in ("format", "version"):
-        if header.get(key) != expected[key]:
-            raise JournalError(
-                f"{path}:1: not a Tandem planner journal of version {VERSION} "
-                f"({key} is {header.get(key)!r})"
-            )
+    if header.get("format") != FORMAT:
+        raise JournalError(
+            f"{path}:1: not a Tandem planner journal (format is {header.get('format')!r}, "
+            f"expected {FORMAT!r})"
+        )
+    if header.get("version") != VERSION:
+        raise JournalError(
+            f"{path}:1: a Tandem planner journal of version {header.get('version')!r}; "
+            f"this planner reads version {VERSION} only"
+        )
     for key in ("task", "task_sha256"):
         if header.get(key) != expected[key]:
             raise JournalError(
@@ -145,10 +338,10 @@ def _read(path: Path, expected: dict[str, Any]) -> Iterator[Record]:
         kind = data.pop("kind", None)
         if type(seq) is not int or seq != previous + 1:
             raise JournalError(f"{path}:{number}: seq {seq!r} does not follow {previous}")
-        if kind not in KINDS:
+        if not isinstance(kind, str):
             raise JournalError(f"{path}:{number}: unknown record kind {kind!r}")
         previous = seq
-        yield Record(seq, kind, data)
+        yield _decode(path, number, seq, kind, data)
 
 
 def _parse(path: Path, number: int, line: bytes) -> dict[str, Any]:

@@ -10,9 +10,9 @@ from dataclasses import dataclass, replace
 from enum import StrEnum
 from typing import Any, NamedTuple
 
+from .graph import AgentKind, Task
 from .search import CompletionSearch
 from .state import Dispatch, Situation
-from .task import AgentKind, Task
 
 MAX_HYPOTHESES = 64
 """Default bound on the readings kept while events are ambiguous."""
@@ -32,7 +32,7 @@ class Event(NamedTuple):
     hyperarc: str | None = None
 
 
-class NextAction(NamedTuple):
+class PlannedAction(NamedTuple):
     """An action the plan asks for: who, what, and for which hyperarc."""
 
     agent: str
@@ -70,7 +70,7 @@ class Outcome(NamedTuple):
 
     result: Result
     reason: str
-    cancelled: tuple[NextAction, ...] = ()
+    cancelled: tuple[PlannedAction, ...] = ()
     hyperarcs: tuple[str, ...] = ()
 
 
@@ -102,7 +102,7 @@ class _Hypothesis(NamedTuple):
 
 
 @dataclass(frozen=True)
-class PlannerState:
+class PlannerSnapshot:
     """A snapshot of the planner. Labels and progress are those of the first (cheapest)
     reading; ``hypotheses`` tells how many readings there are.
 
@@ -126,12 +126,12 @@ class PlannerState:
     remaining_cost: float | None
     spent_cost: float
     plan: tuple[str, ...]
-    next: tuple[NextAction, ...]
+    next: tuple[PlannedAction, ...]
     hypotheses: int
     nodes: dict[str, str]
     hyperarcs: dict[str, str]
     progress: dict[str, tuple[int, ...]]
-    in_flight: tuple[NextAction, ...]
+    in_flight: tuple[PlannedAction, ...]
     events: tuple[HistoryEntry, ...]
     reason: str
 
@@ -206,7 +206,7 @@ class Planner:
             reason = f"{said} on {names[0]}"
         return self._record(event, Outcome(result, reason, cancelled, names))
 
-    def start(self, action: NextAction) -> Outcome:
+    def start(self, action: PlannedAction) -> Outcome:
         """A robot action from :meth:`state`'s ``next`` was dispatched: its agent is busy."""
         said = f"{action.action} by {action.agent} on {action.hyperarc}"
         if self.mode != Mode.NORMAL:
@@ -300,8 +300,8 @@ class Planner:
             return Mode.STUCK
         return Mode.NULL if self._null_reason else Mode.NORMAL
 
-    def next_actions(self) -> tuple[NextAction, ...]:
-        """What to do now (see :attr:`PlannerState.next`), without building a full state."""
+    def next_actions(self) -> tuple[PlannedAction, ...]:
+        """What to do now (see :attr:`PlannerSnapshot.next`), without building a full state."""
         mode = self.mode
         if mode == Mode.STUCK:
             return ()
@@ -316,7 +316,7 @@ class Planner:
         ]
         return tuple(dict.fromkeys(human))
 
-    def state(self) -> PlannerState:
+    def state(self) -> PlannerSnapshot:
         """A full snapshot of the cooperation state."""
         task = self.task
         hypothesis = self._hypotheses[0]
@@ -329,7 +329,7 @@ class Planner:
             Mode.STUCK: plan.reason,
         }[mode]
         done = [h for h in range(len(task.hyperarcs)) if situation.done[h]]
-        return PlannerState(
+        return PlannerSnapshot(
             task=task.name,
             solved=all(h.situation.solved[task.root_index] for h in self._hypotheses),
             mode=mode,
@@ -354,17 +354,17 @@ class Planner:
 
     # --- internals --------------------------------------------------------------------------
 
-    def _record(self, event: Event | NextAction, outcome: Outcome) -> Outcome:
+    def _record(self, event: Event | PlannedAction, outcome: Outcome) -> Outcome:
         self._history.append(HistoryEntry(event.agent, event.action, outcome.result))
         return outcome
 
-    def _as_action(self, dispatch: Dispatch) -> NextAction:
+    def _as_action(self, dispatch: Dispatch) -> PlannedAction:
         hyperarc = self.task.hyperarcs[dispatch.hyperarc]
-        return NextAction(dispatch.agent, hyperarc.steps[dispatch.step].action, hyperarc.name)
+        return PlannedAction(dispatch.agent, hyperarc.steps[dispatch.step].action, hyperarc.name)
 
     def _replace(
         self, successors: list[_Hypothesis], completed: set[Dispatch]
-    ) -> tuple[NextAction, ...]:
+    ) -> tuple[PlannedAction, ...]:
         """Makes ``successors`` (cheapest first) the readings; returns the dispatched actions
         no reading keeps any more, except those ``completed`` by the event itself."""
         before = [d for h in self._hypotheses for d in h.situation.in_flight.values()]
@@ -407,7 +407,8 @@ class Planner:
             return None
         matches = self._matches(hypothesis.situation, event)
         on_plan = [m for m in matches if m[0] in hypothesis.plan.hyperarcs]
-        return (on_plan or matches or [None])[0]
+        candidates = on_plan or matches
+        return candidates[0] if candidates else None
 
     def _replan(self, situation: Situation) -> _Hypothesis:
         """The plan of a situation. Hyperarcs a human started are assumed finished; a robot's
@@ -452,14 +453,14 @@ class Planner:
             reason += f" (blocked: {', '.join(blocked)})"
         return reason
 
-    def _next_steps(self, hypothesis: _Hypothesis) -> list[tuple[NextAction, int]]:
+    def _next_steps(self, hypothesis: _Hypothesis) -> list[tuple[PlannedAction, int]]:
         """Next actions of a reading's plan, with their step indices. A robot step goes to the
         first free robot agent it lists (costs do not depend on the agent); if none is free
         and a human may do it, it is suggested to the human."""
         situation, plan = hypothesis
         agents = self.task.agents
         busy = set(situation.busy())
-        actions: list[tuple[NextAction, int]] = []
+        actions: list[tuple[PlannedAction, int]] = []
         for hyperarc in plan.hyperarcs:
             if not situation.is_active(hyperarc):
                 continue
@@ -483,7 +484,7 @@ class Planner:
                     continue
                 if robot is not None:
                     busy |= agents[robot].resources
-                actions.append((NextAction(agent, spec.steps[step].action, spec.name), step))
+                actions.append((PlannedAction(agent, spec.steps[step].action, spec.name), step))
         return actions
 
 

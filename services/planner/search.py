@@ -6,7 +6,7 @@ leaf feeds one hyperarc only (single use). Its cost is the sum of the costs of i
 and of their (unsolved) parent nodes.
 
 Dynamic programming over the graph gives, for every node, the cost of its cheapest subtree
-when nodes may be shared (``lower_bound``). When the cheapest tree it picks shares no node
+when nodes may be shared (a lower bound). When the cheapest tree it picks shares no node
 it is optimal and the search ends there: this is always so on assembly graphs whose
 hyperarcs join disjoint sets of parts, as the subset lattice. Otherwise a depth-first branch
 and bound, guided and pruned by those bounds, enforces the at-most-once rule exactly.
@@ -24,7 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .task import Task
+from .graph import Task, children_first
 
 
 class Completion(NamedTuple):
@@ -70,16 +70,11 @@ class CompletionSearch:
             ):
                 self._group[parent] = (number, start, end - start)
 
-    def lower_bounds(
-        self, solved: np.ndarray, consumed: np.ndarray, blocked: np.ndarray
-    ) -> np.ndarray:
+    def _relax(self, solved: np.ndarray, consumed: np.ndarray, blocked: np.ndarray) -> _Relaxation:
         """Cheapest subtree cost of every node when nodes may be shared (``inf``: none).
 
         ``solved``, ``consumed``: per node; ``blocked``: per hyperarc (not usable).
         """
-        return self._relax(solved, consumed, blocked).bound
-
-    def _relax(self, solved: np.ndarray, consumed: np.ndarray, blocked: np.ndarray) -> _Relaxation:
         count = len(self.node_costs)
         bound = np.zeros(count + 1)  # the last entry is the padding sentinel, always 0
         bound[:count] = np.where(solved & ~consumed, 0.0, math.inf)
@@ -224,7 +219,7 @@ class _BranchAndBound:
 def _layers(task: Task) -> list[_Layer]:
     """Hyperarcs grouped by the depth of their parent (leaves are at depth 0)."""
     depth = [0] * len(task.nodes)
-    for node in _topological_order(task):
+    for node in children_first(len(task.nodes), task.parent_of, task.children_of):
         for hyperarc in task.into[node]:
             children = task.children_of[hyperarc]
             depth[node] = max(depth[node], 1 + max(depth[child] for child in children))
@@ -253,24 +248,3 @@ def _layers(task: Task) -> list[_Layer]:
             )
         )
     return layers
-
-
-def _topological_order(task: Task) -> list[int]:
-    """Node indices, children before parents (the graph is acyclic once validated)."""
-    waiting = [0] * len(task.nodes)
-    users: list[list[int]] = [[] for _ in task.nodes]
-    for hyperarc, children in enumerate(task.children_of):
-        parent = task.parent_of[hyperarc]
-        for child in children:
-            waiting[parent] += 1
-            users[child].append(parent)
-    ready = [node for node, count in enumerate(waiting) if count == 0]
-    order = []
-    while ready:
-        node = ready.pop()
-        order.append(node)
-        for parent in users[node]:
-            waiting[parent] -= 1
-            if waiting[parent] == 0:
-                ready.append(parent)
-    return order

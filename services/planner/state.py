@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .task import AgentKind, Task
+from .graph import AgentKind, Task
 
 
 class Dispatch(NamedTuple):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from tandem.planner import Task
 
 
@@ -30,3 +32,25 @@ def all_completions(task: Task, solved, consumed, blocked) -> list[tuple[float, 
 
 def tree_cost(task: Task, hyperarcs) -> float:
     return sum(task.hyperarcs[h].cost + task.nodes[task.parent_of[h]].cost for h in hyperarcs)
+
+
+def relaxed_root_cost(task: Task, solved, consumed, blocked) -> float:
+    """Cheapest subtree cost of the root when nodes may be shared (``inf``: none), by plain
+    recursion: the lower bound the search prunes with."""
+    memo: dict[int, float] = {}
+
+    def cost(node: int) -> float:
+        if solved[node]:
+            return 0.0 if not consumed[node] else math.inf
+        if node not in memo:
+            memo[node] = task.nodes[node].cost + min(
+                (
+                    task.hyperarcs[h].cost + sum(cost(c) for c in task.children_of[h])
+                    for h in task.into[node]
+                    if not blocked[h]
+                ),
+                default=math.inf,
+            )
+        return memo[node]
+
+    return cost(task.root_index)

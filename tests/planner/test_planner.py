@@ -8,7 +8,7 @@ from tandem.planner import (
     AgentKind,
     Event,
     Mode,
-    NextAction,
+    PlannedAction,
     Planner,
     Result,
     Task,
@@ -18,7 +18,7 @@ from tandem.planner import (
 HUMAN = "human"
 
 
-def robot_actions(planner: Planner) -> list[NextAction]:
+def robot_actions(planner: Planner) -> list[PlannedAction]:
     return [a for a in planner.next_actions() if planner.task.kind(a.agent) == AgentKind.ROBOT]
 
 
@@ -45,7 +45,7 @@ def test_nominal_plan_and_first_robot_action(screwing):
         23,
         ("h8", "h4", "h2", "h1"),
     )
-    assert state.next == (NextAction("left_arm", "Approach-Point-0", "h8"),)
+    assert state.next == (PlannedAction("left_arm", "Approach-Point-0", "h8"),)
     assert state.hyperarcs["h8"] == state.hyperarcs["h7"] == "active"
 
 
@@ -55,21 +55,24 @@ def test_human_follows_after_h8(screwing):
     run_robot(planner, "h8")
     state = planner.state()
     assert (state.plan, state.remaining_cost) == (("h4", "h2", "h1"), 19)
-    assert state.next == (NextAction(HUMAN, "PickUp", "h4"),)
+    assert state.next == (PlannedAction(HUMAN, "PickUp", "h4"),)
 
     outcome = planner.apply(Event(HUMAN, "PickUp"))
     assert (outcome.result, outcome.hyperarcs) == (Result.AMBIGUOUS, ("h4", "h5"))
     state = planner.state()
     assert (state.mode, state.hypotheses) == (Mode.AMBIGUOUS, 2)
-    assert state.next == (NextAction(HUMAN, "Screwing", "h4"), NextAction(HUMAN, "PutDown", "h5"))
-    assert planner.start(NextAction("left_arm", "Stop", "h2")).result == Result.REJECTED
+    assert state.next == (
+        PlannedAction(HUMAN, "Screwing", "h4"),
+        PlannedAction(HUMAN, "PutDown", "h5"),
+    )
+    assert planner.start(PlannedAction("left_arm", "Stop", "h2")).result == Result.REJECTED
 
     outcome = planner.apply(Event(HUMAN, "Screwing"))
     assert outcome.result == Result.RESOLVED
     state = planner.state()
     assert (state.mode, state.hypotheses, state.plan) == (Mode.NORMAL, 1, ("h2", "h1"))
     assert state.spent_cost + state.remaining_cost == 23
-    assert state.next == (NextAction(HUMAN, "PutDown", "h2"),)
+    assert state.next == (PlannedAction(HUMAN, "PutDown", "h2"),)
     assert planner.apply(Event(HUMAN, "PutDown")).result == Result.APPLIED
     run_robot(planner, "h2")
     run_robot(planner, "h1")
@@ -88,7 +91,7 @@ def test_human_deviates_to_h5(screwing):
     state = planner.state()
     assert (state.plan, state.remaining_cost) == (("h3", "h2", "h1"), 21)
     assert state.spent_cost + state.remaining_cost == 29
-    assert state.next == (NextAction(HUMAN, "PickUp", "h3"),)
+    assert state.next == (PlannedAction(HUMAN, "PickUp", "h3"),)
     assert state.nodes["plate_screwPos"] == state.nodes["screw_initialPos"] == "consumed"
 
 
@@ -99,12 +102,12 @@ def test_human_starts_h7(screwing):
     assert (outcome.result, outcome.hyperarcs) == (Result.APPLIED, ("h7",))
     state = planner.state()
     assert (state.plan, state.remaining_cost) == (("h7", "h6", "h3", "h2", "h1"), 29)
-    assert state.next == (NextAction(HUMAN, "ScrewingInitial", "h7"),)
+    assert state.next == (PlannedAction(HUMAN, "ScrewingInitial", "h7"),)
     planner.apply(Event(HUMAN, "screwing"))  # the gesture label of ScrewingInitial
     planner.apply(Event(HUMAN, "put_down"))
     state = planner.state()
     assert state.hyperarcs["h7"] == "done" and state.hyperarcs["h8"] == "inactive"
-    assert state.next == (NextAction("right_arm", "Approach-Point-0", "h6"),)
+    assert state.next == (PlannedAction("right_arm", "Approach-Point-0", "h6"),)
 
 
 def test_null_mode(screwing):
@@ -138,11 +141,11 @@ def test_null_mode(screwing):
 
 def test_human_switch_cancels_the_robot_hyperarc(screwing):
     planner = Planner(screwing)
-    first = NextAction("left_arm", "Approach-Point-0", "h8")
+    first = PlannedAction("left_arm", "Approach-Point-0", "h8")
     planner.start(first)
     planner.apply(Event("left_arm", "Approach-Point-0"))
     second = planner.next_actions()[0]
-    assert second == NextAction("right_arm", "Approach-Point-1", "h8")
+    assert second == PlannedAction("right_arm", "Approach-Point-1", "h8")
     planner.start(second)
     outcome = planner.apply(Event(HUMAN, "PickUp"))  # h7 shares plate_initialPos with h8
     assert outcome.result == Result.APPLIED and outcome.cancelled == (second,)
@@ -166,7 +169,7 @@ def test_failure_is_retried_then_blocks_and_replans(screwing):
     state = planner.state()
     assert state.hyperarcs["h8"] == "blocked"
     assert (state.plan, state.remaining_cost) == (("h7", "h6", "h3", "h2", "h1"), 29)
-    assert state.next == (NextAction(HUMAN, "PickUp", "h7"),)
+    assert state.next == (PlannedAction(HUMAN, "PickUp", "h7"),)
 
 
 def test_stuck_when_nothing_is_left(screwing):
@@ -192,10 +195,10 @@ def test_bimanual_agent_waits_for_both_arms(screwing):
         action = planner.next_actions()[0]
         planner.start(action)
         planner.apply(Event(action.agent, action.action))
-    assert planner.next_actions() == (NextAction("both_arms", "Approach-Point-11", "h6"),)
+    assert planner.next_actions() == (PlannedAction("both_arms", "Approach-Point-11", "h6"),)
     planner.start(planner.next_actions()[0])
     state = planner.state()
-    assert state.in_flight == (NextAction("both_arms", "Approach-Point-11", "h6"),)
+    assert state.in_flight == (PlannedAction("both_arms", "Approach-Point-11", "h6"),)
     planner.apply(Event("both_arms", "Approach-Point-11"))
     assert planner.state().hyperarcs["h6"] == "done"
 
@@ -230,20 +233,20 @@ def parallel_task(**step) -> Task:
 def test_agent_sets_go_to_free_agents():
     planner = Planner(parallel_task())
     assert planner.next_actions() == (
-        NextAction("left", "Pick", "ha"),
-        NextAction("right", "Pick", "hb"),
+        PlannedAction("left", "Pick", "ha"),
+        PlannedAction("right", "Pick", "hb"),
     )
-    planner.start(NextAction("right", "Pick", "hb"))
-    assert planner.next_actions() == (NextAction("left", "Pick", "ha"),)
+    planner.start(PlannedAction("right", "Pick", "hb"))
+    assert planner.next_actions() == (PlannedAction("left", "Pick", "ha"),)
     planner.apply(Event("right", "Pick"))
     assert planner.state().hyperarcs["hb"] == "done"
-    assert planner.next_actions() == (NextAction("left", "Pick", "ha"),)
+    assert planner.next_actions() == (PlannedAction("left", "Pick", "ha"),)
 
 
 def test_a_human_may_take_a_step_a_robot_could_do():
     planner = Planner(parallel_task(agent=["left", "human"]))
-    planner.start(NextAction("left", "Pick", "ha"))
-    assert planner.next_actions() == (NextAction(HUMAN, "Pick", "hb"),)
+    planner.start(PlannedAction("left", "Pick", "ha"))
+    assert planner.next_actions() == (PlannedAction(HUMAN, "Pick", "hb"),)
     outcome = planner.apply(Event(HUMAN, "Pick"))
     assert outcome.hyperarcs == ("hb",)
 
@@ -271,14 +274,14 @@ def test_unordered_steps_and_event_hyperarc():
     }
     planner = Planner(task_from_dict(data))
     assert planner.next_actions() == (
-        NextAction("arm", "Hold", "h1"),
-        NextAction(HUMAN, "Turn", "h1"),
+        PlannedAction("arm", "Hold", "h1"),
+        PlannedAction(HUMAN, "Turn", "h1"),
     )
     outcome = planner.apply(Event(HUMAN, "Turn", hyperarc="h2"))
     assert outcome.hyperarcs == ("h2",)
     state = planner.state()
     assert state.plan == ("h2",) and state.progress == {"h2": (1,)}
-    assert state.next == (NextAction("arm", "Hold", "h2"),)
+    assert state.next == (PlannedAction("arm", "Hold", "h2"),)
 
 
 def test_ambiguity_overflow_is_rejected():
@@ -380,7 +383,7 @@ def test_ikea_chair_human_takes_another_leg_order(fixture_task):
     assert outcome.cancelled == (robot_first,)
     state = planner.state()
     assert state.spent_cost + state.remaining_cost == 64  # every leg order ties
-    assert planner.next_actions()[0] == NextAction(
+    assert planner.next_actions()[0] == PlannedAction(
         "robot", "attach_bl_leg", "attach_bl_leg@seat_legs_bl_fl<-seat_legs_fl#robot"
     )
 
@@ -420,7 +423,7 @@ def test_started_robot_hyperarc_is_kept_on_a_tie():
     planner.apply(Event("arm", "Reach", hyperarc="hB"))
     state = planner.state()
     assert (state.plan, state.progress) == (("hB",), {"hB": (0,)})
-    assert planner.next_actions() == (NextAction("arm", "Place", "hB"),)
+    assert planner.next_actions() == (PlannedAction("arm", "Place", "hB"),)
 
 
 def test_started_robot_hyperarc_off_the_plan_is_reset():

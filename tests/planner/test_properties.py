@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from planner_bruteforce import all_completions
 from planner_graphs import random_graphs
 
-from tandem.planner import Event, Mode, NextAction, Planner, Task, task_from_dict
+from tandem.planner import Event, Mode, PlannedAction, Planner, Task, task_from_dict
 
 
 def random_tasks(*, humans: bool) -> st.SearchStrategy[Task]:
@@ -66,7 +66,7 @@ def assert_executable(planner: Planner) -> None:
     assert state.solved or state.mode == Mode.STUCK or task.root in available
 
 
-Call = tuple[str, Event | NextAction]
+Call = tuple[str, Event | PlannedAction]
 
 
 def drive(task: Task, choices: list[int]) -> tuple[Planner, list[Call]]:
@@ -75,7 +75,7 @@ def drive(task: Task, choices: list[int]) -> tuple[Planner, list[Call]]:
     planner = Planner(task)
     calls: list[Call] = []
 
-    def call(kind: str, argument: Event | NextAction) -> None:
+    def call(kind: str, argument: Event | PlannedAction) -> None:
         calls.append((kind, argument))
         getattr(planner, kind)(argument)
 

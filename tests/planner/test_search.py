@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from planner_bruteforce import all_completions, tree_cost
+from planner_bruteforce import all_completions, relaxed_root_cost, tree_cost
 from planner_graphs import random_graphs
 
 from tandem.planner import CompletionSearch, Task, task_from_dict
@@ -65,8 +65,7 @@ def test_branch_and_bound_enforces_single_use(fixture_task):
     solved = np.array([n.solved for n in task.nodes])
     nothing = np.zeros(len(task.nodes), dtype=bool)
     blocked = np.zeros(len(task.hyperarcs), dtype=bool)
-    bound = search.lower_bounds(solved, nothing, blocked)
-    assert bound[task.root_index] == 2
+    assert relaxed_root_cost(task, solved, nothing, blocked) == 2
     completion = search.solve(solved, nothing, blocked)
     assert [task.hyperarcs[h].name for h in completion.hyperarcs] == ["hP1", "hQ1", "hR"]
 
@@ -78,9 +77,8 @@ def test_lattice_needs_no_branching():
     solved = np.array([n.solved for n in task.nodes])
     nothing = np.zeros(len(task.nodes), dtype=bool)
     blocked = np.zeros(len(task.hyperarcs), dtype=bool)
-    bound = search.lower_bounds(solved, nothing, blocked)
     completion = search.solve(solved, nothing, blocked)
-    assert completion.cost == bound[task.root_index]
+    assert completion.cost == relaxed_root_cost(task, solved, nothing, blocked)
     assert len(completion.hyperarcs) == 5  # a binary tree over 6 parts
     assert_valid_completion(task, completion.hyperarcs, solved, nothing, blocked)
 

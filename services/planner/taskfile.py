@@ -1,24 +1,34 @@
-"""The task model: an AND/OR graph of assembly states, its loader and its validation.
+"""Task files: reading and validating them into a :class:`~.graph.Task`.
 
-Nodes are assembly states; a hyperarc joins its children (AND) into its parent, and the
-hyperarcs into one node are alternatives (OR). See ``docs/task-format.md``.
+Every problem of a file is collected, each with its place (``hyperarcs[3].children[1]``) and
+line, instead of stopping at the first. The format is ``docs/task-format.md``.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, field
-from enum import StrEnum
-from functools import cached_property
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import yaml
 
+from .errors import TaskError
+from .graph import (
+    ActionMeaning,
+    Agent,
+    AgentKind,
+    Hyperarc,
+    HyperarcStep,
+    Node,
+    Scalar,
+    Task,
+    children_first,
+    cycles,
+)
 from .yamlsource import Document, child_path, parse_yaml
 
-Scalar = str | int | float | bool
+__all__ = ["Problem", "check_task", "load_task", "task_from_dict", "task_from_yaml"]
 
 
 class Problem(NamedTuple):
@@ -44,161 +54,6 @@ class Problem(NamedTuple):
 
     def __str__(self) -> str:
         return f"{self.location}: {self.message}"
-
-
-class TaskError(Exception):
-    """A task that cannot be loaded; ``problems`` lists everything wrong with it."""
-
-    def __init__(self, problems: list[Problem]) -> None:
-        self.problems = tuple(problems)
-        super().__init__("\n".join(str(problem) for problem in problems))
-
-
-class AgentKind(StrEnum):
-    HUMAN = "human"
-    ROBOT = "robot"
-
-
-@dataclass(frozen=True)
-class Agent:
-    """Who performs actions.
-
-    Attributes:
-        name: Agent name, as used in events.
-        kind: Human or robot.
-        uses: Other agents it occupies while acting (a bimanual agent uses both arms).
-        parameters: Extra command parameters for the controller (e.g. ``arm: left``).
-    """
-
-    name: str
-    kind: AgentKind
-    uses: tuple[str, ...] = ()
-    parameters: Mapping[str, Scalar] = field(default_factory=dict)
-
-    @property
-    def resources(self) -> frozenset[str]:
-        """Agents that are busy while this one acts (itself included)."""
-        return frozenset((self.name, *self.uses))
-
-
-@dataclass(frozen=True)
-class ActionMeaning:
-    """What an action name means to the services.
-
-    Attributes:
-        gesture: Gesture label the activity recogniser reports for it (human actions).
-        command: Controller command it is carried out with (robot actions).
-        parameters: Command parameters (``object``, ``pose``, ...).
-    """
-
-    gesture: str | None = None
-    command: str | None = None
-    parameters: Mapping[str, Scalar] = field(default_factory=dict)
-
-
-class Command(NamedTuple):
-    """A controller command: its name and parameters (agent's merged with the action's)."""
-
-    name: str
-    parameters: dict[str, Scalar]
-
-
-@dataclass(frozen=True)
-class Step:
-    """One action of a hyperarc and the agents allowed to do it (any one of them)."""
-
-    action: str
-    agents: tuple[str, ...]
-
-
-@dataclass(frozen=True)
-class Node:
-    """An assembly state; ``solved`` ones are where the task starts from."""
-
-    name: str
-    cost: float = 0.0
-    solved: bool = False
-
-
-@dataclass(frozen=True)
-class Hyperarc:
-    """A transition that turns all its children into its parent by doing its steps.
-
-    Attributes:
-        retries: How often a failed robot step is retried before the hyperarc is blocked.
-        sequential: Steps must be done in the listed order (otherwise in any order).
-    """
-
-    name: str
-    parent: str
-    children: tuple[str, ...]
-    steps: tuple[Step, ...]
-    cost: float = 0.0
-    sequential: bool = True
-    retries: int = 1
-
-
-@dataclass(frozen=True)
-class Task:
-    """A validated task. Nodes and hyperarcs keep file order; indices below refer to it."""
-
-    name: str
-    root: str
-    nodes: tuple[Node, ...]
-    hyperarcs: tuple[Hyperarc, ...]
-    agents: Mapping[str, Agent]
-    actions: Mapping[str, ActionMeaning]
-    description: str = ""
-    source: str = "<data>"
-
-    @cached_property
-    def node_index(self) -> dict[str, int]:
-        return {node.name: index for index, node in enumerate(self.nodes)}
-
-    @cached_property
-    def hyperarc_index(self) -> dict[str, int]:
-        return {hyperarc.name: index for index, hyperarc in enumerate(self.hyperarcs)}
-
-    @cached_property
-    def root_index(self) -> int:
-        return self.node_index[self.root]
-
-    @cached_property
-    def parent_of(self) -> tuple[int, ...]:
-        """Parent node index of each hyperarc."""
-        return tuple(self.node_index[hyperarc.parent] for hyperarc in self.hyperarcs)
-
-    @cached_property
-    def children_of(self) -> tuple[tuple[int, ...], ...]:
-        """Child node indices of each hyperarc, in listed order."""
-        return tuple(
-            tuple(self.node_index[child] for child in hyperarc.children)
-            for hyperarc in self.hyperarcs
-        )
-
-    @cached_property
-    def into(self) -> tuple[tuple[int, ...], ...]:
-        """Hyperarc indices into each node, in file order."""
-        into: list[list[int]] = [[] for _ in self.nodes]
-        for index, parent in enumerate(self.parent_of):
-            into[parent].append(index)
-        return tuple(tuple(hyperarcs) for hyperarcs in into)
-
-    def kind(self, agent: str) -> AgentKind:
-        """Whether ``agent`` is a human or a robot."""
-        return self.agents[agent].kind
-
-    def gesture(self, action: str) -> str | None:
-        """The gesture label of ``action``, if the vocabulary gives one."""
-        meaning = self.actions.get(action)
-        return None if meaning is None else meaning.gesture
-
-    def command(self, agent: str, action: str) -> Command | None:
-        """The controller command for ``agent`` doing ``action``, if the vocabulary gives one."""
-        meaning = self.actions.get(action)
-        if meaning is None or meaning.command is None:
-            return None
-        return Command(meaning.command, {**self.agents[agent].parameters, **meaning.parameters})
 
 
 def load_task(path: str | Path) -> Task:
@@ -429,7 +284,7 @@ class _Reader:
             if kind not in tuple(AgentKind):
                 self.problem(child_path(path, "kind"), f"must be human or robot, not {kind!r}")
                 continue
-            uses = ()
+            uses: tuple[str, ...] = ()
             if "uses" in entry:
                 uses = self.names_field(entry["uses"], child_path(path, "uses"))
             parameters = self.parameters(entry, path, _AGENT_KEYS)
@@ -562,12 +417,12 @@ class _Reader:
         path: str,
         agents: Mapping[str, Agent] | None,
         vocabulary: Mapping[str, ActionMeaning] | None,
-    ) -> tuple[Step, ...]:
+    ) -> tuple[HyperarcStep, ...]:
         actions_path = child_path(path, "actions")
         if value is None or value == []:
             self.problem(actions_path, "a hyperarc needs at least one action")
             return ()
-        steps: list[Step] = []
+        steps: list[HyperarcStep] = []
         for index, entry in self.mapping_items(value, actions_path, "actions"):
             step_path = child_path(actions_path, index)
             self.unknown_keys(entry, step_path, _STEP_KEYS)
@@ -585,7 +440,7 @@ class _Reader:
                         agent_path = child_path(agent_path, position)
                     self.problem(agent_path, f"unknown agent {agent!r}")
             if action is not None and names:
-                steps.append(Step(action, names))
+                steps.append(HyperarcStep(action, names))
         return tuple(steps)
 
     # --- whole-task checks ------------------------------------------------------------------
@@ -615,78 +470,41 @@ class _Reader:
         self, root: str | None, nodes: Mapping[str, Node], hyperarcs: list[Hyperarc]
     ) -> None:
         """Cycles; then, if all else is well, nodes nothing produces and an unreachable root."""
-        for component in _cycles(nodes, hyperarcs):
+        index = {name: number for number, name in enumerate(nodes)}
+        parent_of = [index[hyperarc.parent] for hyperarc in hyperarcs]
+        children_of = [[index[child] for child in hyperarc.children] for hyperarc in hyperarcs]
+        names = list(nodes)
+        for component in cycles(len(names), parent_of, children_of):
+            members = set(component)
             first = next(
-                index
-                for index, hyperarc in enumerate(hyperarcs)
-                if hyperarc.parent in component and any(c in component for c in hyperarc.children)
+                number
+                for number, (parent, children) in enumerate(
+                    zip(parent_of, children_of, strict=True)
+                )
+                if parent in members and not members.isdisjoint(children)
             )
             self.problem(
                 child_path("hyperarcs", first),
-                "cycle through nodes " + ", ".join(name for name in nodes if name in component),
+                "cycle through nodes " + ", ".join(names[node] for node in component),
             )
         if self.problems or root is None:
             return
         produced = {hyperarc.parent for hyperarc in hyperarcs}
-        for index, node in enumerate(nodes.values()):
+        for number, node in enumerate(nodes.values()):
             if not node.solved and node.name not in produced:
                 self.problem(
-                    child_path("nodes", index),
+                    child_path("nodes", number),
                     f"{node.name!r} is not solved and no hyperarc leads to it "
                     "(mark it `solved: true` if the task starts with it)",
                 )
-        reachable = {name for name, node in nodes.items() if node.solved}
-        changed = True
-        while changed:
-            changed = False
-            for hyperarc in hyperarcs:
-                if hyperarc.parent not in reachable and reachable.issuperset(hyperarc.children):
-                    reachable.add(hyperarc.parent)
-                    changed = True
-        if root not in reachable:
+        into: list[list[int]] = [[] for _ in names]
+        for hyperarc, parent in enumerate(parent_of):
+            into[parent].append(hyperarc)
+        reachable = [node.solved for node in nodes.values()]
+        for number in children_first(len(names), parent_of, children_of):
+            reachable[number] = reachable[number] or any(
+                all(reachable[child] for child in children_of[hyperarc])
+                for hyperarc in into[number]
+            )
+        if not reachable[index[root]]:
             self.problem("root", f"root {root!r} cannot be solved from the solved nodes")
-
-
-def _cycles(nodes: Mapping[str, Node], hyperarcs: list[Hyperarc]) -> list[set[str]]:
-    """Strongly connected components with more than one node (Tarjan, iterative)."""
-    edges: dict[str, list[str]] = {name: [] for name in nodes}
-    for hyperarc in hyperarcs:
-        edges[hyperarc.parent].extend(hyperarc.children)
-    order: dict[str, int] = {}
-    low: dict[str, int] = {}
-    stack: list[str] = []
-    on_stack: set[str] = set()
-    components: list[set[str]] = []
-    for start in nodes:
-        if start in order:
-            continue
-        work = [(start, 0)]
-        while work:
-            name, position = work.pop()
-            if position == 0:
-                order[name] = low[name] = len(order)
-                stack.append(name)
-                on_stack.add(name)
-            successors = edges[name]
-            if position < len(successors):
-                work.append((name, position + 1))
-                successor = successors[position]
-                if successor not in order:
-                    work.append((successor, 0))
-                elif successor in on_stack:
-                    low[name] = min(low[name], order[successor])
-                continue
-            if low[name] == order[name]:
-                component = set()
-                while True:
-                    member = stack.pop()
-                    on_stack.discard(member)
-                    component.add(member)
-                    if member == name:
-                        break
-                if len(component) > 1:
-                    components.append(component)
-            if work:
-                caller = work[-1][0]
-                low[caller] = min(low[caller], low[name])
-    return components
