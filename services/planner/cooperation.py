@@ -128,8 +128,8 @@ class Cooperation:
         self.pauses = 0
         self._retry_at = -math.inf  # monotonic time before which nothing is dispatched [s]
         self._deferred = False  # a dispatch was held back (paused or retry delay)
-        self.state_message = self._state_now()
         self._replay(journal.records)
+        self.state_message = self._state_now()
 
     # --- state ------------------------------------------------------------------------------
 

@@ -474,15 +474,16 @@ class _Reader:
         parent_of = [index[hyperarc.parent] for hyperarc in hyperarcs]
         children_of = [[index[child] for child in hyperarc.children] for hyperarc in hyperarcs]
         names = list(nodes)
+        on_cycle = []  # (first hyperarc on it, its nodes), reported in file order
         for component in cycles(len(names), parent_of, children_of):
             members = set(component)
             first = next(
-                number
-                for number, (parent, children) in enumerate(
-                    zip(parent_of, children_of, strict=True)
-                )
-                if parent in members and not members.isdisjoint(children)
+                hyperarc
+                for hyperarc, parent in enumerate(parent_of)
+                if parent in members and not members.isdisjoint(children_of[hyperarc])
             )
+            on_cycle.append((first, component))
+        for first, component in sorted(on_cycle):
             self.problem(
                 child_path("hyperarcs", first),
                 "cycle through nodes " + ", ".join(names[node] for node in component),
@@ -506,5 +507,5 @@ class _Reader:
                 all(reachable[child] for child in children_of[hyperarc])
                 for hyperarc in into[number]
             )
-        if not reachable[index[root]]:
+        if root not in index or not reachable[index[root]]:
             self.problem("root", f"root {root!r} cannot be solved from the solved nodes")

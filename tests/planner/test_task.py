@@ -333,3 +333,8 @@ def test_the_documented_example_is_valid():
     task = task_from_yaml(example, "docs/task-format.md")
     assert task.hyperarcs[1].retries == 2 and not task.hyperarcs[1].sequential
     assert task.command("left_arm", "Grasp") == Command("grasp", {"arm": "left", "object": "plate"})
+
+
+def test_an_empty_graph_cannot_solve_its_root():
+    data = {"name": "empty", "root": "missing", "nodes": [], "hyperarcs": []}
+    assert problems_of(data) == [("root", "root 'missing' cannot be solved from the solved nodes")]
