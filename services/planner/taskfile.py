@@ -71,7 +71,7 @@ def check_task(path: str | Path) -> list[Problem]:
 
 def task_from_dict(data: Mapping[str, Any], source: str = "<data>") -> Task:
     """Validates a task given as plain data (as parsed from YAML); raises :class:`TaskError`."""
-    task, problems = _Reader(source, {}).read(data)
+    task, problems = _TaskFileReader(source, {}).read(data)
     if task is None:
         raise TaskError(problems)
     return task
@@ -101,7 +101,7 @@ def _parse(text: str, source: str) -> tuple[Task | None, list[Problem]]:
         line = None if mark is None else mark.line + 1
         reason = getattr(error, "problem", None) or str(error)
         return None, [Problem("", f"not valid YAML: {reason}", source, line)]
-    return _Reader(source, document.lines).read(document.data, document)
+    return _TaskFileReader(source, document.lines).read(document.data, document)
 
 
 _TOP_KEYS = ("name", "description", "root", "agents", "actions", "nodes", "hyperarcs")
@@ -123,7 +123,7 @@ def _inferred_kind(agent: str) -> AgentKind:
     return AgentKind.HUMAN if agent.lower().startswith("human") else AgentKind.ROBOT
 
 
-class _Reader:
+class _TaskFileReader:
     """Reads one task document, collecting every problem instead of stopping at the first."""
 
     def __init__(self, source: str, lines: Mapping[str, int]) -> None:
