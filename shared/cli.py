@@ -8,7 +8,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from tandem.config import BusConfig, ConfigError
+from tandem.config import BusConfig
+from tandem.errors import TandemError
 from tandem.services import (
     BACKENDS,
     DEFAULT_SECRETS,
@@ -54,7 +55,7 @@ def _up(arguments: argparse.Namespace) -> int:
 
 
 def _demo(arguments: argparse.Namespace) -> int:
-    from tandem.demo import DemoError, print_summary, run_demo
+    from tandem.human.demo import DemoError, print_summary, run_demo
 
     options = LaunchOptions(
         task=arguments.task,
@@ -164,7 +165,7 @@ def _compose(arguments: argparse.Namespace) -> int:
     if arguments.check:
         problems = check_compose(arguments.file)
         for problem in problems:
-            print(f"{arguments.file}: {problem}", file=sys.stderr)
+            print(f"{arguments.file}: {_one_line(problem)}", file=sys.stderr)
         return 1 if problems else 0
     write_compose(arguments.file, arguments.secure, arguments.secrets)
     return 0
@@ -303,8 +304,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     arguments = build_parser().parse_args(argv)
     try:
         return arguments.handler(arguments)
-    except ConfigError as error:
-        print(f"tandem: {error}", file=sys.stderr)
+    except (TandemError, OSError) as error:  # a bad or missing file, a bad setting
+        print(f"tandem {arguments.command}: {_one_line(error)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
+
+
+def _one_line(error: BaseException | str) -> str:
+    """An error's message on one line (an OSError with the file it is about)."""
+    if isinstance(error, OSError) and error.filename is not None and error.strerror:
+        return f"{error.filename}: {error.strerror}"
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    return "; ".join(lines) or type(error).__name__

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import logging
 import time
+from typing import Any
 
 from tandem.bus import Bus, Publisher
 from tandem.config import BusConfig
 from tandem.messages import TOPICS, Gesture, ImuBatch
 from tandem.recordings import RecordingError, read_recording
-from tandem.schema import Message, MessageError
+from tandem.schema import MessageError
 
 MATCH_WAIT_S = 2.0
 BATCHES_PER_SECOND = 25.0
@@ -17,7 +18,7 @@ BATCHES_PER_SECOND = 25.0
 log = logging.getLogger("tandem.inject")
 
 
-def _await_subscriber(publisher: Publisher[Message], wait_s: float = MATCH_WAIT_S) -> bool:
+def _await_subscriber(publisher: Publisher[Any], wait_s: float = MATCH_WAIT_S) -> bool:
     """Waits until some subscriber matches ``publisher``'s key; False after ``wait_s``."""
     deadline = time.monotonic() + wait_s
     while not publisher.matched():
@@ -85,7 +86,8 @@ def inject_imu(config: BusConfig, path: str, rate_hz: float | None, wearer: str)
                     rate_hz=rate,
                     stamps=tuple(float(t) for t in stamps[first:last]),
                     acceleration=tuple(
-                        tuple(float(v) for v in row) for row in recording.acceleration[first:last]
+                        (float(x), float(y), float(z))
+                        for x, y, z in recording.acceleration[first:last]
                     ),
                     seq=seq,
                 )

@@ -1,9 +1,13 @@
 """``tandem up``: the router and every service as supervised OS processes.
 
 Each child's output is prefixed with its name; a child that exits is restarted with
-exponential backoff (reset once it has run for a while); SIGINT/SIGTERM stops every service,
-then the router, and kills whatever is still there after a grace period, so nothing is left
-behind. Children also receive SIGTERM if the launcher itself dies (Linux ``PR_SET_PDEATHSIG``).
+exponential backoff (reset once it has run for a while), except one that exits with a
+configuration error (exit code 2: its task file, model file, ... is unusable), which stops the
+whole cell with that service's last error line. SIGINT/SIGTERM stops every service, then the
+router, and kills whatever is still there after a grace period, so nothing is left behind.
+Children also receive SIGTERM if the launcher itself dies (Linux ``PR_SET_PDEATHSIG``).
+The launcher answers ``launcher/status`` with what each child is doing (running, restarting,
+stopped and why), which ``tandem status`` shows for the services that are absent.
 In a secure cell (``--secure``, docs/security.md) every child gets its own credentials and the
 router its certificate, passwords and access control, through its environment.
 """
@@ -14,6 +18,7 @@ import contextlib
 import ctypes
 import ctypes.util
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -25,8 +30,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import IO
 
+from tandem.bus import Bus, BusError
 from tandem.config import BusConfig, ConfigError
 from tandem.errors import TandemError
+from tandem.messages import TOPICS, ServiceStatus
 from tandem.security import ROUTER, SecureCell, secure_cell
 from tandem.services import SERVICES, LaunchOptions
 
@@ -35,6 +42,13 @@ BACKOFF_MAX_S = 8.0
 STABLE_AFTER_S = 10.0
 STOP_GRACE_S = 3.0
 ROUTER_READY_S = 10.0
+LAUNCHER = "launcher"
+"""The launcher's name in its logs and on the bus (``launcher/status``)."""
+CONFIGURATION_EXIT = 2
+"""The exit code of a service whose configuration is unusable
+(:func:`tandem.service.run_service`): restarting it cannot help."""
+ERROR_LINE = re.compile(r"\bERROR\s+\S+: (?P<message>.*)$")
+"""A log line at level ERROR (:func:`tandem.service.configure_logging`), and its message."""
 
 _LIBC = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
 _PR_SET_PDEATHSIG = 1
@@ -64,6 +78,23 @@ class Child:
     backoff_s: float = BACKOFF_INITIAL_S
     restart_at: float | None = None
     readers: list[threading.Thread] = field(default_factory=list)
+    exit_code: int | None = None
+    last_error: str = ""
+    stopped_because: str = ""
+
+    def describe(self) -> str:
+        """What the child is doing, in a few words: ``running, pid N``, ``restarting (...)``,
+        ``stopped: why`` or ``not started``."""
+        if self.stopped_because:
+            return f"stopped: {self.stopped_because}"
+        if self.restart_at is not None and self.exit_code is not None:
+            return (
+                f"restarting (exited with {_describe_exit(self.exit_code)}, "
+                f"{self.restarts} restarts so far)"
+            )
+        if self.process is None:
+            return "not started"
+        return f"running, pid {self.process.pid}"
 
 
 class Supervisor:
@@ -79,6 +110,8 @@ class Supervisor:
             the router), e.g. each one's credentials in a secure cell.
         restarts: The command line a service runs when restarted, by name, where it differs
             from its first (a planner started with ``--fresh`` resumes from its journal).
+        answers_status: Whether to answer ``launcher/status`` on the bus of ``config`` (not
+            in a secure cell, where the launcher has no identity of its own).
     """
 
     def __init__(
@@ -89,6 +122,7 @@ class Supervisor:
         output: IO[str] | None = None,
         environments: Mapping[str, Mapping[str, str]] | None = None,
         restarts: Mapping[str, tuple[str, ...]] | None = None,
+        answers_status: bool = True,
     ) -> None:
         extra = environments or {}
         again = restarts or {}
@@ -99,9 +133,13 @@ class Supervisor:
         self.service_names = [child.name for child in self.services]
         self.config = config
         self.output = output or sys.stdout
+        self.answers_status = answers_status
+        self.failure = ""
+        """Why the cell was stopped by a service's configuration error, or ``""``."""
+        self.started = time.monotonic()
         self._stopping = threading.Event()
         self._write_lock = threading.Lock()
-        self._width = max(len(name) for name in ["launcher", "router", *self.service_names])
+        self._width = max(len(name) for name in [LAUNCHER, "router", *self.service_names])
 
     def say(self, name: str, line: str) -> None:
         """Writes one line with the child's name in front."""
@@ -113,8 +151,23 @@ class Supervisor:
         """Asks :meth:`run` to stop everything (safe from signal handlers)."""
         self._stopping.set()
 
+    def status(self) -> ServiceStatus:
+        """The reply to ``launcher/status``: each child's :meth:`Child.describe` in
+        ``health``, by name, and the configuration error that stopped the cell, if any."""
+        return ServiceStatus(
+            service=LAUNCHER,
+            pid=os.getpid(),
+            uptime_s=time.monotonic() - self.started,
+            received={},
+            published={},
+            errors={},
+            last_error=self.failure,
+            health={child.name: child.describe() for child in [self.router, *self.services]},
+        )
+
     def run(self, duration_s: float | None = None) -> int:
-        """Runs until :meth:`stop` or ``duration_s``; returns 0 on a clean stop."""
+        """Runs until :meth:`stop` or ``duration_s``; returns 0 on a clean stop, and
+        :data:`CONFIGURATION_EXIT` when a service's configuration error stopped the cell."""
         host, port = _tcp_address(self.config.listen[0])
         if host is not None and _port_open(host, port):
             raise LaunchError(
@@ -122,12 +175,14 @@ class Supervisor:
                 "another endpoint with TANDEM_LISTEN and TANDEM_CONNECT"
             )
         deadline = None if duration_s is None else time.monotonic() + duration_s
+        bus: Bus | None = None
         try:
             self._start(self.router)
             if host is not None:
                 self._await_port(host, port)
             for child in self.services:
                 self._start(child)
+            bus = self._answer_status()
             while not self._stopping.wait(0.05):
                 if deadline is not None and time.monotonic() >= deadline:
                     break
@@ -135,7 +190,22 @@ class Supervisor:
                     self._watch(child)
         finally:
             self._shutdown()
-        return 0
+            if bus is not None:
+                bus.close()
+        return CONFIGURATION_EXIT if self.failure else 0
+
+    def _answer_status(self) -> Bus | None:
+        """Opens the launcher's session and declares ``launcher/status`` on it (without a
+        liveliness token: the launcher is no service of the cell)."""
+        if not self.answers_status:
+            return None
+        try:
+            bus = Bus(LAUNCHER, self.config, connect_timeout_s=ROUTER_READY_S)
+        except BusError as error:
+            self.say(LAUNCHER, f"cannot answer {LAUNCHER}/status: {error}")
+            return None
+        bus.queryable(TOPICS.status, self.status, service=LAUNCHER)
+        return bus
 
     def _start(self, child: Child) -> None:
         environment = dict(os.environ, PYTHONUNBUFFERED="1") | dict(child.environment)
@@ -153,17 +223,21 @@ class Supervisor:
         child.started_at = time.monotonic()
         child.restart_at = None
         reader = threading.Thread(
-            target=self._relay, args=(child.name, child.process.stdout), daemon=True
+            target=self._relay, args=(child, child.process.stdout), daemon=True
         )
         reader.start()
         child.readers = [reader]
-        self.say("launcher", f"started {child.name} (pid {child.process.pid})")
+        self.say(LAUNCHER, f"started {child.name} (pid {child.process.pid})")
 
-    def _relay(self, name: str, stream: IO[str] | None) -> None:
+    def _relay(self, child: Child, stream: IO[str] | None) -> None:
+        """Prefixes and writes the child's lines; keeps the message of its last error line."""
         if stream is None:
             return
         for line in stream:
-            self.say(name, line)
+            self.say(child.name, line)
+            error = ERROR_LINE.search(line.rstrip())
+            if error is not None:
+                child.last_error = error["message"]
 
     def _await_port(self, host: str, port: int) -> None:
         deadline = time.monotonic() + ROUTER_READY_S
@@ -186,15 +260,30 @@ class Supervisor:
         process = child.process
         if process is None or process.poll() is None:
             return
+        child.exit_code = process.returncode
+        if process.returncode == CONFIGURATION_EXIT and child is not self.router:
+            self._stop_cell(child)
+            return
         if now - child.started_at >= STABLE_AFTER_S:
             child.backoff_s = BACKOFF_INITIAL_S
         self.say(
-            "launcher",
+            LAUNCHER,
             f"{child.name} exited ({_describe_exit(process.returncode)}); "
             f"restarting in {child.backoff_s:.1f} s",
         )
         child.restart_at = now + child.backoff_s
         child.backoff_s = min(child.backoff_s * 2, BACKOFF_MAX_S)
+
+    def _stop_cell(self, child: Child) -> None:
+        """Stops everything because ``child`` exited with a configuration error, naming it
+        and its last error line."""
+        for reader in child.readers:  # the last lines of its output
+            reader.join(timeout=1.0)
+        why = child.last_error or "no error line in its output"
+        child.stopped_because = f"configuration error (exit code {CONFIGURATION_EXIT}): {why}"
+        self.failure = f"{child.name} exited with a configuration error: {why}"
+        self.say(LAUNCHER, f"{self.failure}; not restarting it, stopping the cell")
+        self._stopping.set()
 
     def _shutdown(self) -> None:
         """SIGTERM to the services, then the router; SIGKILL after the grace period."""
@@ -210,13 +299,16 @@ class Supervisor:
                 try:
                     process.wait(timeout=max(0.0, deadline - time.monotonic()))
                 except subprocess.TimeoutExpired:
-                    self.say("launcher", f"{child.name} did not stop in time; killing it")
+                    self.say(LAUNCHER, f"{child.name} did not stop in time; killing it")
                     process.kill()
                     process.wait()
             for child in group:
                 for reader in child.readers:
                     reader.join(timeout=1.0)
-        self.say("launcher", "all stopped")
+        for child in [self.router, *self.services]:
+            if not child.stopped_because:
+                child.stopped_because = "the cell was stopped"
+        self.say(LAUNCHER, "all stopped")
 
 
 def _describe_exit(code: int) -> str:
@@ -277,6 +369,7 @@ def cell_supervisor(
             for spec in SERVICES
             if spec.command(resume) != spec.command(options)
         },
+        answers_status=cell is None,
     )
 
 
@@ -286,14 +379,18 @@ def up(
     duration_s: float | None = None,
     output: IO[str] | None = None,
 ) -> int:
-    """Starts the router and every registered service; returns when stopped."""
+    """Starts the router and every registered service; returns when stopped, with the exit
+    code of :meth:`Supervisor.run`."""
     supervisor = cell_supervisor(options, config, output, open_secure_cell(options, config))
     previous = {
         number: signal.signal(number, lambda *_: supervisor.stop())
         for number in (signal.SIGINT, signal.SIGTERM)
     }
     try:
-        return supervisor.run(duration_s)
+        code = supervisor.run(duration_s)
     finally:
         for number, handler in previous.items():
             signal.signal(number, handler)
+    if supervisor.failure:
+        print(f"tandem up: {supervisor.failure}", file=sys.stderr)
+    return code

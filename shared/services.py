@@ -110,7 +110,7 @@ SERVICES: tuple[ServiceSpec, ...] = (
 HUMAN = ServiceSpec(
     "human",
     "simulated human wearing the wrist IMU (started by `tandem demo`)",
-    "tandem.human:HumanService",
+    "tandem.human.service:HumanService",
     lambda options: ("--task", options.task),
 )
 RECORDER = ServiceSpec(

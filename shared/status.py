@@ -1,4 +1,5 @@
-"""``tandem status``: which services are alive, and what they say about themselves."""
+"""``tandem status``: which services are alive, what they say about themselves, and, for
+those absent, why: what the launcher of ``tandem up`` says about them (``launcher/status``)."""
 
 from __future__ import annotations
 
@@ -6,12 +7,17 @@ from typing import Any
 
 from tandem.bus import Bus
 from tandem.config import BusConfig
+from tandem.launcher import LAUNCHER
 from tandem.messages import TOPICS, ServiceStatus
 from tandem.services import SERVICES
 
+NO_LAUNCHER = "no launcher answered"
+NOT_LAUNCHED = "not one of its services"
+
 
 def collect_status(config: BusConfig, timeout_s: float = 1.0) -> dict[str, Any]:
-    """``{"services": [{"name", "alive", ...status fields}]}`` for every known or alive one."""
+    """``{"services": [{"name", "alive", ...status fields}]}`` for every known or alive one;
+    an absent one has ``absent_because``: the launcher's word on it, or why there is none."""
     with Bus("status", config, connect_timeout_s=timeout_s) as bus:
         alive = set(bus.alive(timeout_s)) - {"status"}
         replies: dict[str, dict[str, Any]] = {}
@@ -21,12 +27,19 @@ def collect_status(config: BusConfig, timeout_s: float = 1.0) -> dict[str, Any]:
                 replies[name] = reply.to_dict()
             else:
                 replies[name] = {"error": str(reply)}
+    launcher = replies.get(LAUNCHER, {}).get("health")
+    if launcher is not None:
+        alive.add(LAUNCHER)  # it has no liveliness token: its answer is its sign of life
     services = []
     for name in sorted({spec.name for spec in SERVICES} | alive | replies.keys()):
         entry: dict[str, Any] = {"name": name, "alive": name in alive}
         entry.update(
             {key: value for key, value in replies.get(name, {}).items() if key != "service"}
         )
+        if name not in alive:
+            entry["absent_because"] = (
+                NO_LAUNCHER if launcher is None else f"launcher: {launcher.get(name, NOT_LAUNCHED)}"
+            )
         services.append(entry)
     return {"services": services}
 
@@ -43,5 +56,7 @@ def format_status(report: dict[str, Any]) -> str:
             details = f"up {entry['uptime_s']:.1f} s, {received} received, {errors} errors"
             if entry["last_error"]:
                 details += f" (last: {entry['last_error']})"
+        if "absent_because" in entry:
+            details = f"({entry['absent_because']})"
         lines.append(f"{entry['name']:<12} {state:<7} {details}".rstrip())
     return "\n".join(lines)

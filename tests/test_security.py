@@ -37,9 +37,9 @@ SOURCES: dict[str, list[tuple[str, str | None]]] = {
     "har": [("services/har/service.py", None), ("shared/inject.py", "inject_gesture")],
     "controller": [("services/controller/service.py", None)],
     "planner": [("services/planner/service.py", None)],
-    "human": [("shared/human.py", None), ("shared/inject.py", "inject_imu")],
+    "human": [("services/human/service.py", None), ("shared/inject.py", "inject_imu")],
     "recorder": [("services/sim/recorder.py", None)],
-    "observer": [("shared/demo.py", None), ("shared/status.py", None)],
+    "observer": [("services/human/demo.py", None), ("shared/status.py", None)],
 }
 """Where each principal's bus calls are: a file, or one function of it."""
 
@@ -48,6 +48,7 @@ CALLS = {
     "subscribe": "subscribes",
     "on": "subscribes",
     "query": "queries",
+    "query_one": "queries",
     "queryable": "answers",
 }
 

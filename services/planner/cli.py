@@ -12,6 +12,7 @@ import yaml
 
 from .dot import to_dot
 from .planner import Event, NextAction, Planner, PlannerState
+from .shipped import find_task
 from .task import Problem, Task, TaskError, check_task, load_task
 from .yamlsource import child_path, parse_yaml
 
@@ -25,25 +26,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     commands = graph.add_subparsers(dest="graph_command", required=True, metavar="COMMAND")
 
     check = commands.add_parser("check", help="list every problem of a task file")
-    check.add_argument("file", help="task file (YAML)")
+    check.add_argument("file", help="a shipped task's name, or a task file (YAML)")
     check.set_defaults(handler=_check)
 
     plan = commands.add_parser("plan", help="replay events offline and print the plan")
-    plan.add_argument("file", help="task file (YAML)")
+    plan.add_argument("file", help="a shipped task's name, or a task file (YAML)")
     plan.add_argument("--events", help="YAML list of {agent, action[, status, hyperarc, reason]}")
     plan.add_argument("--json", action="store_true", help="print JSON")
     plan.set_defaults(handler=_plan)
 
     dot = commands.add_parser("dot", help="print the graph as Graphviz DOT, coloured by state")
-    dot.add_argument("file", help="task file (YAML)")
+    dot.add_argument("file", help="a shipped task's name, or a task file (YAML)")
     dot.add_argument("--events", help="events to replay first (as for plan)")
     dot.set_defaults(handler=_dot)
 
 
 def _check(arguments: argparse.Namespace) -> int:
-    problems = check_task(arguments.file)
+    path = find_task(arguments.file)
+    problems = check_task(path)
     if not problems:
-        task = load_task(arguments.file)
+        task = load_task(path)
         state = Planner(task).state()
         if state.remaining_cost is None:
             problems = [Problem("root", state.reason, arguments.file)]
@@ -83,14 +85,14 @@ def _dot(arguments: argparse.Namespace) -> int:
     state = _replayed(arguments)
     if state is None:
         return ERROR
-    print(to_dot(load_task(arguments.file), state), end="")
+    print(to_dot(load_task(find_task(arguments.file)), state), end="")
     return 0
 
 
 def _replayed(arguments: argparse.Namespace) -> PlannerState | None:
     """Loads the task, replays the events; prints the problems and returns None on error."""
     try:
-        task = load_task(arguments.file)
+        task = load_task(find_task(arguments.file))
         calls = [] if arguments.events is None else read_events(arguments.events, task)
     except TaskError as error:
         print(error, file=sys.stderr)

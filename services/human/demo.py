@@ -1,7 +1,7 @@
 """``tandem demo``: the screwing cooperation end to end, with a simulated human.
 
 Starts the router and every service (or joins a running ``tandem up``), starts the simulated
-human (:mod:`tandem.human`) with the sequence of actions to perform, and watches the bus
+human (:mod:`tandem.human.service`) with the sequence of actions to perform, and watches the bus
 until the task's root is solved: every gesture, planner state and robot command goes into a
 timeline, printed as it happens and summarised at the end.
 """
@@ -16,17 +16,16 @@ import subprocess
 import threading
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from tandem.bus import Bus, BusError
+from tandem.bus import Bus, BusError, NoReply
 from tandem.config import BusConfig
-from tandem.errors import TandemError
-from tandem.human import SequenceError, parse_sequence
 from tandem.launcher import (
     LaunchError,
+    Supervisor,
     cell_supervisor,
     die_with_parent,
     open_secure_cell,
@@ -38,18 +37,21 @@ from tandem.messages import (
     PlannerState,
     RobotCommand,
     RobotFeedback,
-    ServiceStatus,
     WorldObjects,
 )
+from tandem.planner import Event, Planner, TaskError, find_task, load_task
 from tandem.security import SecureCell
 from tandem.services import HUMAN, RECORDER, SERVICES, LaunchOptions
+
+from .errors import HumanError
+from .sequence import parse_sequence, task_gestures
 
 READY_S = 60.0
 STALL_S = 30.0
 CAUSED_WITHIN_S = 0.5
 
 
-class DemoError(TandemError, RuntimeError):
+class DemoError(HumanError, RuntimeError):
     """The demo cannot run as asked."""
 
 
@@ -142,8 +144,6 @@ class Timeline:
 
 def default_sequence(task_path: Path) -> str:
     """The human's part of the optimal plan, found by running the plan offline."""
-    from tandem.planner import Event, Planner, load_task
-
     task = load_task(task_path)
     planner = Planner(task)
     humans: list[str] = []
@@ -170,15 +170,12 @@ def run_demo(
     record: Path | None = None,
 ) -> dict[str, Any]:
     """Runs the demo; returns the summary (``solved`` false with ``error`` on failure)."""
-    from tandem.planner import find_task, load_task
-
-    task_path = find_task(options.task)
-    task = load_task(task_path)
-    gestures = {n: m.gesture for n, m in task.actions.items() if m.gesture is not None}
-    sequence = sequence if sequence is not None else default_sequence(task_path)
     try:
-        parse_sequence(sequence, gestures)
-    except SequenceError as error:
+        task_path = find_task(options.task)
+        task = load_task(task_path)
+        sequence = sequence if sequence is not None else default_sequence(task_path)
+        parse_sequence(sequence, task_gestures(task))
+    except (TaskError, HumanError) as error:
         raise DemoError(str(error)) from None
     try:
         cell = open_secure_cell(options, config)
@@ -187,20 +184,19 @@ def run_demo(
     client = config if cell is None else cell.config("observer")
     timeline = Timeline(output=output)
     started = time.monotonic()
-    human: subprocess.Popen[str] | None = None
-    recorder: subprocess.Popen[str] | None = None
-    error = ""
-    with _cell(options, config, log_path, output, cell), Bus("demo", client) as bus:
+    human: subprocess.Popen[bytes] | None = None
+    recorder: subprocess.Popen[bytes] | None = None
+    failure = ""
+    with _cell(options, config, log_path, output, cell) as supervisor, Bus("demo", client) as bus:
         try:
-            _await_services(bus)
+            _await_services(bus, supervisor)
             bus.subscribe(TOPICS.gesture, timeline.on_gesture)
             bus.subscribe(TOPICS.planner_state, timeline.on_state)
             bus.subscribe(TOPICS.robot_command, timeline.on_command)
             bus.subscribe(TOPICS.robot_feedback, timeline.on_feedback)
             bus.subscribe(TOPICS.world_objects, timeline.on_objects)
-            replies = bus.query(TOPICS.planner_state_query, 2.0)
-            if replies and isinstance(replies[0][1], PlannerState):
-                timeline.on_state(replies[0][1], "")
+            with suppress(NoReply):  # no state yet: its first published one will do
+                timeline.on_state(bus.query_one(TOPICS.planner_state_query, 2.0), "")
             if record is not None:
                 recorder = subprocess.Popen(
                     [*tandem_command(*RECORDER.command(options)), "--out", str(record)],
@@ -217,7 +213,7 @@ def run_demo(
                 stdin=subprocess.DEVNULL,
                 preexec_fn=die_with_parent,
             )
-            error = _watch(timeline, bus, human, timeout_s)
+            failure = _watch(timeline, bus, human, timeout_s)
         finally:
             for process in (human, recorder):
                 if process is not None and process.poll() is None:
@@ -225,8 +221,8 @@ def run_demo(
                     process.wait(timeout=60)
     state = timeline.last_state
     summary = timeline.summary(bool(state and state.solved), time.monotonic() - started)
-    if error:
-        summary["error"] = error
+    if failure:
+        summary["error"] = failure
     return summary
 
 
@@ -235,7 +231,7 @@ def _environment(cell: SecureCell | None, name: str) -> dict[str, str]:
     return dict(os.environ) | ({} if cell is None else cell.environment(name))
 
 
-def _watch(timeline: Timeline, bus: Bus, human: subprocess.Popen[str], timeout_s: float) -> str:
+def _watch(timeline: Timeline, bus: Bus, human: subprocess.Popen[bytes], timeout_s: float) -> str:
     """Waits for the root to be solved; returns why not, or ``""``."""
     deadline = time.monotonic() + timeout_s
     next_check = 0.0
@@ -264,11 +260,11 @@ def _watch(timeline: Timeline, bus: Bus, human: subprocess.Popen[str], timeout_s
 
 def _human_done(bus: Bus) -> bool:
     """Whether the simulated human has performed every entry of its sequence."""
-    for _, reply in bus.query(TOPICS.status, 0.5, service=HUMAN.name):
-        if isinstance(reply, ServiceStatus):
-            health = reply.health
-            return not health.get("acting") and health.get("performed") == health.get("entries")
-    return False
+    try:
+        health = bus.query_one(TOPICS.status, 0.5, service=HUMAN.name).health
+    except NoReply:
+        return False
+    return not health.get("acting") and health.get("performed") == health.get("entries")
 
 
 def _where(state: PlannerState | None) -> str:
@@ -286,9 +282,9 @@ def _cell(
     log_path: Path,
     output: TextIO,
     secure: SecureCell | None = None,
-) -> Iterator[None]:
-    """Joins a cell whose services are all alive, or runs one in the background meanwhile
-    (a ``secure`` one when given, joined as the observer)."""
+) -> Iterator[Supervisor | None]:
+    """Joins a cell whose services are all alive (yields None), or runs one in the background
+    meanwhile (yields its supervisor; a ``secure`` one when given, joined as the observer)."""
     client = config if secure is None else secure.config("observer")
     try:
         with Bus("demo", client, connect_timeout_s=0.3) as bus:
@@ -304,7 +300,7 @@ def _cell(
                 "or stop it"
             )
         print("joining the running cell", file=output, flush=True)
-        yield
+        yield None
         return
     log_path.parent.mkdir(parents=True, exist_ok=True)
     with log_path.open("w") as log_file:
@@ -313,16 +309,21 @@ def _cell(
         thread.start()
         print(f"started the cell; service logs in {log_path}", file=output, flush=True)
         try:
-            yield
+            yield supervisor
         finally:
             supervisor.stop()
             thread.join(timeout=15)
 
 
-def _await_services(bus: Bus) -> None:
+def _await_services(bus: Bus, supervisor: Supervisor | None) -> None:
+    """Waits until every service of the cell is alive; raises :class:`DemoError` when the
+    cell's ``supervisor`` stopped it (a service's configuration error) or after
+    :data:`READY_S`."""
     needed = {spec.name for spec in SERVICES}
     deadline = time.monotonic() + READY_S
     while not needed <= set(bus.alive(0.5)):
+        if supervisor is not None and supervisor.failure:
+            raise DemoError(supervisor.failure)
         if time.monotonic() > deadline:
             missing = needed - set(bus.alive(0.5))
             raise DemoError(f"services not up after {READY_S:.0f} s: {', '.join(sorted(missing))}")

@@ -1,0 +1,15 @@
+"""Exceptions of the simulated person: each names what was rejected and why."""
+
+from __future__ import annotations
+
+from tandem.errors import TandemError
+
+__all__ = ["HumanError", "SequenceError"]
+
+
+class HumanError(TandemError, ValueError):
+    """Base of every error of the simulated person."""
+
+
+class SequenceError(HumanError):
+    """A human sequence names actions the task does not give the human."""
