@@ -152,7 +152,7 @@ class Supervisor:
         self._stopping.set()
 
     def status(self) -> ServiceStatus:
-        """The reply to ``launcher/status``: each child's :meth:`Child.describe` in
+        """The reply to ``launcher/status``: each service's :meth:`Child.describe` in
         ``health``, by name, and the configuration error that stopped the cell, if any."""
         return ServiceStatus(
             service=LAUNCHER,
@@ -162,7 +162,7 @@ class Supervisor:
             published={},
             errors={},
             last_error=self.failure,
-            health={child.name: child.describe() for child in [self.router, *self.services]},
+            health={child.name: child.describe() for child in self.services},
         )
 
     def run(self, duration_s: float | None = None) -> int:

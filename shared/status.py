@@ -31,7 +31,8 @@ def collect_status(config: BusConfig, timeout_s: float = 1.0) -> dict[str, Any]:
     if launcher is not None:
         alive.add(LAUNCHER)  # it has no liveliness token: its answer is its sign of life
     services = []
-    for name in sorted({spec.name for spec in SERVICES} | alive | replies.keys()):
+    launched = set() if launcher is None else set(launcher)
+    for name in sorted({spec.name for spec in SERVICES} | launched | alive | replies.keys()):
         entry: dict[str, Any] = {"name": name, "alive": name in alive}
         entry.update(
             {key: value for key, value in replies.get(name, {}).items() if key != "service"}

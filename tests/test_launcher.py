@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -19,10 +21,11 @@ from support.router import ROOT, Router, free_port, wait_for
 from tandem.bus import Bus, BusError
 from tandem.compose import check_compose, compose_document
 from tandem.config import BusConfig
-from tandem.launcher import cell_supervisor, tandem_command
+from tandem.launcher import LAUNCHER, Supervisor, cell_supervisor, tandem_command
 from tandem.messages import TOPICS, ImuBatch, ServiceStatus
 from tandem.recordings import Recording, write_native
 from tandem.services import SERVICES, LaunchOptions, find_service
+from tandem.status import NO_LAUNCHER, NOT_LAUNCHED, collect_status, format_status
 
 LAUNCH_SCRIPT = """
 import sys
@@ -127,6 +130,57 @@ def test_status_reports_alive_services(launched) -> None:
     assert services["echo"]["uptime_s"] > 0
     for spec in SERVICES:  # registered but not started here
         assert services[spec.name]["alive"] is False
+        assert services[spec.name]["absent_because"] == f"launcher: {NOT_LAUNCHED}"
+    assert services[LAUNCHER]["alive"] is True
+    assert services[LAUNCHER]["health"]["echo"].startswith("running, pid ")
+
+
+def test_status_without_a_launcher_says_so(router: Router) -> None:
+    report = collect_status(router.config)
+    assert {entry["name"] for entry in report["services"]} == {spec.name for spec in SERVICES}
+    assert all(entry["absent_because"] == NO_LAUNCHER for entry in report["services"])
+    assert f"planner      absent  ({NO_LAUNCHER})" in format_status(report).splitlines()
+
+
+def test_status_shows_a_service_the_launcher_restarts() -> None:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    config = BusConfig(connect=(endpoint,), listen=(endpoint,), prefix=f"restarts{os.getpid()}")
+    router_env = {"TANDEM_LISTEN": endpoint, "TANDEM_PREFIX": config.prefix}
+    output = io.StringIO()
+    supervisor = Supervisor(
+        tandem_command("router"),
+        [("failing", (sys.executable, "-c", "import sys; sys.exit(1)"))],
+        config,
+        output,
+        {"router": router_env},
+    )
+    thread = threading.Thread(target=supervisor.run, daemon=True)
+    thread.start()
+    reports: list[dict] = []
+
+    def restarting() -> bool:
+        try:
+            report = collect_status(config, 0.5)
+        except BusError:  # the router is not up yet
+            return False
+        entry = next((e for e in report["services"] if e["name"] == "failing"), None)
+        reports.append(report)
+        return entry is not None and entry["absent_because"].startswith(
+            "launcher: restarting (exited with code 1, "
+        )
+
+    try:
+        assert wait_for(restarting, 30.0), output.getvalue()
+    finally:
+        supervisor.stop()
+        thread.join(timeout=15)
+    line = next(line for line in format_status(reports[-1]).splitlines() if "failing" in line)
+    assert re.fullmatch(
+        r"failing +absent +\(launcher: restarting \(exited with code 1, \d+ restarts so far\)\)",
+        line,
+    )
+    assert "failing exited (code 1); restarting in 0.5 s" in output.getvalue()
+    assert supervisor.status().health["failing"] == "stopped: the cell was stopped"
 
 
 def test_inject_gesture_reaches_subscribers(router: Router) -> None:

@@ -150,7 +150,7 @@ def declarations(path: Path, function: str | None) -> dict[str, set[str]]:
         if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)):
             continue
         name = node.func.attr
-        if name in ("alive", "watch_alive"):
+        if name in ("alive", "watch_alive", "on_liveliness"):
             found["watches_alive"].add(name)
         argument = node.args[0] if node.args else None
         if (

@@ -11,9 +11,12 @@ from support.router import free_port
 from tandem.launcher import tandem_command
 
 
-def run_demo(tmp_path: Path, *arguments: str, timeout_s: float = 400.0) -> tuple[int, dict, str]:
-    """Runs ``tandem demo --headless --json ARGUMENTS`` with its log in ``tmp_path``; returns
-    the exit code, the JSON summary (empty if none) and the log (stderr and the cell's)."""
+def run_demo(
+    tmp_path: Path, *arguments: str, timeout_s: float = 400.0, cwd: Path | None = None
+) -> tuple[int, dict, str]:
+    """Runs ``tandem demo --headless --json ARGUMENTS`` with its log in ``tmp_path`` (from the
+    folder ``cwd``, by default this one); returns the exit code, the JSON summary (empty if
+    none) and the log (stderr and the cell's)."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     env = dict(
         os.environ,
@@ -31,6 +34,7 @@ def run_demo(tmp_path: Path, *arguments: str, timeout_s: float = 400.0) -> tuple
             *arguments,
         ],
         env=env,
+        cwd=cwd,
         capture_output=True,
         text=True,
         timeout=timeout_s,

@@ -1,0 +1,78 @@
+"""The package's structure: the spine (``shared/``, package ``tandem``) imports no service."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+from support.router import ROOT
+
+SERVICE_PACKAGES = ("har", "planner", "controller", "sim", "human")
+ENTRY_POINT = ROOT / "shared" / "cli.py"
+"""The one module of the spine that may import services (lazily, per command)."""
+
+
+def imported_modules(path: Path, package: str) -> list[tuple[int, str]]:
+    """(line, absolute module) of every import in a module of ``package``, at any depth
+    (inside functions too); ``from a import b`` counts as ``a`` and as ``a.b``."""
+    parts = package.split(".")
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = parts[: len(parts) - node.level + 1] if node.level else []
+            module = ".".join([*base, *([node.module] if node.module else [])])
+            found.append((node.lineno, module))
+            found += [(node.lineno, f"{module}.{alias.name}") for alias in node.names]
+    return found
+
+
+def is_service(module: str) -> bool:
+    parts = module.split(".")
+    return len(parts) > 1 and parts[0] == "tandem" and parts[1] in SERVICE_PACKAGES
+
+
+def service_imports(path: Path, package: str) -> list[str]:
+    return [
+        f"{line}: {module}"
+        for line, module in imported_modules(path, package)
+        if is_service(module)
+    ]
+
+
+def test_the_spine_imports_no_service() -> None:
+    shared = ROOT / "shared"
+    modules = sorted(shared.rglob("*.py"))
+    assert shared / "launcher.py" in modules and shared / "bench" / "bus.py" in modules
+    offences = [
+        f"{path.relative_to(ROOT)}:{offence}"
+        for path in modules
+        if path != ENTRY_POINT
+        for offence in service_imports(
+            path, ".".join(["tandem", *path.parent.relative_to(shared).parts])
+        )
+    ]
+    assert offences == []
+
+
+def test_the_check_sees_imports_inside_functions_and_relative_ones(tmp_path: Path) -> None:
+    module = tmp_path / "module.py"
+    module.write_text(
+        "import json\n"
+        "from . import bus\n"
+        "def run():\n"
+        "    from tandem.planner import find_task\n"
+        "    import tandem.sim.scene\n"
+        "    from .. import human\n"
+    )
+    assert service_imports(module, "tandem.bench") == [
+        "4: tandem.planner",
+        "4: tandem.planner.find_task",
+        "5: tandem.sim.scene",
+        "6: tandem.human",
+    ]
+    # the entry point imports the services' command lines, inside build_parser
+    assert {"tandem.har.cli", "tandem.planner.cli", "tandem.sim.cli", "tandem.human.demo"} <= {
+        module for _, module in imported_modules(ENTRY_POINT, "tandem")
+    }
