@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from tandem.config import BusConfig
-from tandem.errors import TandemError
+from tandem.errors import CONFIGURATION_EXIT, TandemError
 from tandem.services import (
     BACKENDS,
     DEFAULT_SECRETS,
@@ -80,7 +80,7 @@ def _demo(arguments: argparse.Namespace) -> int:
         )
     except DemoError as error:
         print(f"tandem demo: {error}", file=sys.stderr)
-        return 2
+        return CONFIGURATION_EXIT
     print_summary(summary, arguments.json, sys.stdout)
     return 0 if summary["solved"] else 1
 
@@ -306,7 +306,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return arguments.handler(arguments)
     except (TandemError, OSError) as error:  # a bad or missing file, a bad setting
         print(f"tandem {arguments.command}: {_one_line(error)}", file=sys.stderr)
-        return 2
+        return CONFIGURATION_EXIT
     except KeyboardInterrupt:
         return 130
 

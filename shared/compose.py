@@ -11,6 +11,7 @@ import yaml
 from tandem.config import BusConfig
 from tandem.security import ROUTER, Secrets, SecureCell
 from tandem.services import BACKENDS, DEFAULT_SECRETS, SERVICES, LaunchOptions, find_service
+from tandem.yamlerrors import yaml_error_line
 
 ROUTER_IMAGE = "eclipse/zenoh:1.10.2"
 IMAGE = "tandem:latest"
@@ -136,8 +137,10 @@ def check_compose(path: str | Path) -> list[str]:
     """Differences between the file at ``path`` and what the registry says, one per service."""
     try:
         written = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as error:
+    except OSError as error:
         return [f"cannot read: {error}"]
+    except yaml.YAMLError as error:
+        return [yaml_error_line(str(path), error)]
     expected = compose_document()
     if not isinstance(written, dict) or not isinstance(written.get("services"), dict):
         return ["no services map"]

@@ -9,7 +9,11 @@ Every message names what is wrong and where.
 
 from __future__ import annotations
 
-__all__ = ["TandemError"]
+__all__ = ["CONFIGURATION_EXIT", "TandemError"]
+
+CONFIGURATION_EXIT = 2
+"""Exit code of a command or service stopped by what it was given: a missing or bad file,
+option or setting (``tandem up`` does not restart a service that exits with it)."""
 
 
 class TandemError(Exception):

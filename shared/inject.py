@@ -8,6 +8,7 @@ from typing import Any
 
 from tandem.bus import Bus, Publisher
 from tandem.config import BusConfig
+from tandem.errors import CONFIGURATION_EXIT
 from tandem.messages import TOPICS, Gesture, ImuBatch
 from tandem.recordings import RecordingError, read_recording
 from tandem.schema import MessageError
@@ -44,7 +45,7 @@ def inject_gesture(config: BusConfig, label: str, confidence: float, wearer: str
         gesture.validate()
     except MessageError as error:
         print(f"tandem inject gesture: {error}")
-        return 2
+        return CONFIGURATION_EXIT
     with Bus("inject", config) as bus:
         publisher = bus.publisher(TOPICS.gesture)
         if not _await_subscriber(publisher):
@@ -61,12 +62,12 @@ def inject_imu(config: BusConfig, path: str, rate_hz: float | None, wearer: str)
         recording = read_recording(path)
     except RecordingError as error:
         print(f"tandem inject imu: {error}")
-        return 2
+        return CONFIGURATION_EXIT
     stamps = recording.stamps
     rate = rate_hz or recording.rate_hz
     if not 1.0 <= rate <= 10_000.0:
         print(f"tandem inject imu: a rate of {rate} Hz is outside [1, 10000] Hz")
-        return 2
+        return CONFIGURATION_EXIT
     if rate_hz is not None:
         stamps = stamps[0] + (stamps - stamps[0]) * (recording.rate_hz / rate_hz)
     batch = max(1, round(rate / BATCHES_PER_SECOND))

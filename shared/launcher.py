@@ -32,7 +32,7 @@ from typing import IO
 
 from tandem.bus import Bus, BusError
 from tandem.config import BusConfig, ConfigError
-from tandem.errors import TandemError
+from tandem.errors import CONFIGURATION_EXIT, TandemError
 from tandem.messages import TOPICS, ServiceStatus
 from tandem.security import ROUTER, SecureCell, secure_cell
 from tandem.services import SERVICES, LaunchOptions
@@ -44,9 +44,6 @@ STOP_GRACE_S = 3.0
 ROUTER_READY_S = 10.0
 LAUNCHER = "launcher"
 """The launcher's name in its logs and on the bus (``launcher/status``)."""
-CONFIGURATION_EXIT = 2
-"""The exit code of a service whose configuration is unusable
-(:func:`tandem.service.run_service`): restarting it cannot help."""
 ERROR_LINE = re.compile(r"\bERROR\s+\S+: (?P<message>.*)$")
 """A log line at level ERROR (:func:`tandem.service.configure_logging`), and its message."""
 

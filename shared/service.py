@@ -23,7 +23,7 @@ from typing import Any, ClassVar, TypeVar
 
 from tandem.bus import Bus, BusError
 from tandem.config import BusConfig, ConfigError
-from tandem.errors import TandemError
+from tandem.errors import CONFIGURATION_EXIT, TandemError
 from tandem.messages import TOPICS, ServiceStatus, Topic
 from tandem.schema import Message
 
@@ -157,8 +157,9 @@ def service_parser(service_type: type[Service]) -> argparse.ArgumentParser:
 def run_service(service_type: type[Service], argv: Sequence[str] | None = None) -> int:
     """Parses arguments, opens the bus, runs the service until SIGINT/SIGTERM.
 
-    Returns the exit code: 0 after a clean stop, 1 when the bus cannot be opened, 2 when the
-    service's own configuration (task file, model file, ...) is unusable.
+    Returns the exit code: 0 after a clean stop, 1 when the bus cannot be opened,
+    :data:`~tandem.errors.CONFIGURATION_EXIT` when the service's own configuration (task file,
+    model file, ...) is unusable.
     """
     arguments = service_parser(service_type).parse_args(argv)
     configure_logging()
@@ -172,7 +173,7 @@ def run_service(service_type: type[Service], argv: Sequence[str] | None = None) 
             service = service_type.create(bus, arguments)
         except (TandemError, ValueError, OSError) as error:
             log.error("%s: %s", service_type.name, error)
-            return 2
+            return CONFIGURATION_EXIT
         previous = {
             number: signal.signal(number, lambda *_: service.stop())
             for number in (signal.SIGINT, signal.SIGTERM)

@@ -1,11 +1,16 @@
-"""The package's structure: the spine (``shared/``, package ``tandem``) imports no service."""
+"""The package's structure: the spine (``shared/``, package ``tandem``) imports no service, no two
+classes share a name, and every error Tandem raises on purpose derives from ``TandemError``."""
 
 from __future__ import annotations
 
 import ast
+import importlib
+import pkgutil
 from pathlib import Path
 
+import tandem
 from support.router import ROOT
+from tandem.errors import TandemError
 
 SERVICE_PACKAGES = ("har", "planner", "controller", "sim", "human")
 ENTRY_POINT = ROOT / "shared" / "cli.py"
@@ -76,3 +81,42 @@ def test_the_check_sees_imports_inside_functions_and_relative_ones(tmp_path: Pat
     assert {"tandem.har.cli", "tandem.planner.cli", "tandem.sim.cli", "tandem.human.demo"} <= {
         module for _, module in imported_modules(ENTRY_POINT, "tandem")
     }
+
+
+def class_names(root: Path) -> dict[str, list[str]]:
+    """Every class defined in the modules below ``root`` (nested ones too) -> where."""
+    found: dict[str, list[str]] = {}
+    for path in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ClassDef):
+                where = f"{path.relative_to(ROOT)}:{node.lineno}"
+                found.setdefault(node.name, []).append(where)
+    return found
+
+
+def test_no_two_classes_share_a_name() -> None:
+    defined: dict[str, list[str]] = {}
+    for folder in ("shared", "services"):
+        for name, places in class_names(ROOT / folder).items():
+            defined.setdefault(name, []).extend(places)
+    assert {"Task", "PlannerState", "ControlTask", "TandemError"} <= defined.keys()
+    assert {name: places for name, places in defined.items() if len(places) > 1} == {}
+
+
+def test_every_error_derives_from_the_root() -> None:
+    modules = [
+        importlib.import_module(info.name)
+        for info in pkgutil.walk_packages(tandem.__path__, "tandem.")
+        if not info.name.endswith("__main__")
+    ]
+    errors = {
+        value
+        for module in modules
+        for value in vars(module).values()
+        if isinstance(value, type)
+        and issubclass(value, Exception)
+        and value.__module__.startswith("tandem.")
+        and not value.__name__.startswith("_")  # private: caught where raised, never escapes
+    }
+    assert len(errors) >= 20
+    assert sorted(error.__name__ for error in errors if not issubclass(error, TandemError)) == []

@@ -18,8 +18,9 @@ import tandem.sim
 from support.demo import run_demo
 from support.router import ROOT, Router, free_port
 from tandem.config import BusConfig
+from tandem.errors import CONFIGURATION_EXIT
 from tandem.har import DEFAULT_MODELS
-from tandem.launcher import CONFIGURATION_EXIT, Supervisor, tandem_command
+from tandem.launcher import Supervisor, tandem_command
 from tandem.planner import find_task
 from tandem.sim.scene import DEFAULT_SCENE
 
@@ -64,11 +65,14 @@ def test_graph_check_finds_the_shipped_task(tmp_path: Path) -> None:
     [
         ("graph", "check", "missing.yaml"),
         ("graph", "plan", "screwing", "--events", "missing.yaml"),
+        ("graph", "plan", "screwing", "--events", "bad.yaml"),
+        ("graph", "check", "bad.yaml"),
         ("demo", "--task", "missing.yaml"),
         ("demo", "--task", "bad.yaml"),
         ("inject", "imu", "missing.csv"),
         ("har", "evaluate", "missing.npz", "."),
         ("sim", "render", "--out", "x.png", "--scene", "missing.yaml"),
+        ("sim", "render", "--out", "x.png", "--scene", "bad.yaml"),
         ("compose", "--file", "no/such/folder/compose.yaml"),
     ],
 )

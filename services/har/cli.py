@@ -9,6 +9,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from tandem.config import BusConfig
+from tandem.errors import CONFIGURATION_EXIT
 from tandem.recordings import write_native
 
 from .dataset import load_dataset
@@ -20,8 +21,6 @@ from .synthetic import ASSEMBLY_GESTURES, Person, generate
 from .training import TrainingConfig, train
 
 __all__ = ["ProgressBar", "format_evaluation", "register"]
-
-ERROR = 2
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -147,7 +146,7 @@ def _train(arguments: argparse.Namespace) -> int:
         save_models(arguments.out, models)
     except (HarError, OSError) as error:
         print(f"tandem har train: {error}", file=sys.stderr)
-        return ERROR
+        return CONFIGURATION_EXIT
     for model in models.models:
         print(
             f"{model.label}: {model.duration_s:.2f} s, components {model.components}, "
@@ -166,7 +165,7 @@ def _evaluate(arguments: argparse.Namespace) -> int:
         report = evaluate(models, examples, ProgressBar("streaming"))
     except HarError as error:
         print(f"tandem har evaluate: {error}", file=sys.stderr)
-        return ERROR
+        return CONFIGURATION_EXIT
     print(json.dumps(report.to_dict(), indent=2) if arguments.json else format_evaluation(report))
     return 0
 
@@ -183,7 +182,7 @@ def _crossval(arguments: argparse.Namespace) -> int:
         )
     except HarError as error:
         print(f"tandem har crossval: {error}", file=sys.stderr)
-        return ERROR
+        return CONFIGURATION_EXIT
     print(json.dumps(report.to_dict(), indent=2) if arguments.json else format_evaluation(report))
     return 0
 
@@ -196,7 +195,7 @@ def _plot(arguments: argparse.Namespace) -> int:
         plot_models(models, arguments.out)
     except (HarError, OSError, ImportError) as error:
         print(f"tandem har plot: {error}", file=sys.stderr)
-        return ERROR
+        return CONFIGURATION_EXIT
     print(f"wrote {arguments.out}")
     return 0
 
@@ -215,7 +214,7 @@ def _record(arguments: argparse.Namespace) -> int:
         )
     except (ValueError, OSError) as error:
         print(f"tandem har record: {error}", file=sys.stderr)
-        return ERROR
+        return CONFIGURATION_EXIT
     finally:
         signal.signal(signal.SIGINT, previous)
     print(f"wrote {len(recording.stamps)} samples to {arguments.out}")
@@ -225,7 +224,7 @@ def _record(arguments: argparse.Namespace) -> int:
 def _generate(arguments: argparse.Namespace) -> int:
     if arguments.count < 1:
         print("tandem har generate: --count must be at least 1", file=sys.stderr)
-        return ERROR
+        return CONFIGURATION_EXIT
     out = Path(arguments.out)
     try:
         for label in ASSEMBLY_GESTURES:
@@ -237,7 +236,7 @@ def _generate(arguments: argparse.Namespace) -> int:
                 write_native(out / label / f"{label}-{seed:04d}.csv", recording)
     except (ValueError, OSError) as error:
         print(f"tandem har generate: {error}", file=sys.stderr)
-        return ERROR
+        return CONFIGURATION_EXIT
     print(f"wrote {arguments.count} recordings of {', '.join(ASSEMBLY_GESTURES)} to {out}")
     return 0
 

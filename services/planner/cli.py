@@ -10,6 +10,9 @@ from typing import Any
 
 import yaml
 
+from tandem.errors import CONFIGURATION_EXIT
+from tandem.yamlerrors import yaml_problem
+
 from .dot import to_dot
 from .errors import TaskError
 from .graph import Task
@@ -18,7 +21,6 @@ from .shipped import find_task
 from .taskfile import Problem, check_task, load_task
 from .yamlsource import child_path, parse_yaml
 
-ERROR = 2
 STATUSES = ("done", "started", "failed")
 
 
@@ -59,13 +61,13 @@ def _check(arguments: argparse.Namespace) -> int:
             return 0
     for problem in problems:
         print(problem, file=sys.stderr)
-    return ERROR
+    return CONFIGURATION_EXIT
 
 
 def _plan(arguments: argparse.Namespace) -> int:
     state = _replayed(arguments)
     if state is None:
-        return ERROR
+        return CONFIGURATION_EXIT
     report = {
         key: state.to_dict()[key]
         for key in (
@@ -86,7 +88,7 @@ def _plan(arguments: argparse.Namespace) -> int:
 def _dot(arguments: argparse.Namespace) -> int:
     state = _replayed(arguments)
     if state is None:
-        return ERROR
+        return CONFIGURATION_EXIT
     print(to_dot(load_task(find_task(arguments.file)), state), end="")
     return 0
 
@@ -130,9 +132,8 @@ def read_events(path: str | Path, task: Task) -> list[tuple[str, Event, str]]:
     except (OSError, UnicodeDecodeError) as error:
         raise TaskError([Problem("", f"cannot read the file: {error}", source)]) from error
     except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        line = None if mark is None else mark.line + 1
-        raise TaskError([Problem("", f"not valid YAML: {error}", source, line)]) from error
+        line, reason = yaml_problem(error)
+        raise TaskError([Problem("", f"not valid YAML: {reason}", source, line)]) from error
     problems: list[Problem] = []
 
     def problem(where: str, message: str) -> None:

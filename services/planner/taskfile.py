@@ -13,6 +13,8 @@ from typing import Any, NamedTuple
 
 import yaml
 
+from tandem.yamlerrors import yaml_problem
+
 from .errors import TaskError
 from .graph import (
     ActionMeaning,
@@ -97,9 +99,7 @@ def _parse(text: str, source: str) -> tuple[Task | None, list[Problem]]:
     try:
         document = parse_yaml(text)
     except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        line = None if mark is None else mark.line + 1
-        reason = getattr(error, "problem", None) or str(error)
+        line, reason = yaml_problem(error)
         return None, [Problem("", f"not valid YAML: {reason}", source, line)]
     return _TaskFileReader(source, document.lines).read(document.data, document)
 

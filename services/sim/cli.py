@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .scene import DEFAULT_SCENE
+from tandem.errors import CONFIGURATION_EXIT
 
-ERROR = 2
+from .scene import DEFAULT_SCENE
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -43,6 +43,6 @@ def _render(arguments: argparse.Namespace) -> int:
             snapshotter.close()
     except (BackendError, ValueError) as error:
         print(f"tandem sim render: {error}", file=sys.stderr)
-        return ERROR
+        return CONFIGURATION_EXIT
     print(f"{path}: {arguments.width} x {arguments.height}, t = {backend.time_s:.3f} s")
     return 0

@@ -17,6 +17,9 @@ import yaml
 
 from tandem.baxter import ARM_JOINTS, ARMS
 from tandem.messages import Pose
+from tandem.yamlerrors import yaml_error_line
+
+from .errors import BackendError
 
 __all__ = [
     "DEFAULT_SCENE",
@@ -35,7 +38,7 @@ GeomType = Literal["box", "capsule", "cylinder"]
 _GEOM_SIZES = {"box": 3, "capsule": 2, "cylinder": 2}
 
 
-class SceneError(ValueError):
+class SceneError(BackendError):
     """A scene file is unusable; the message names the file and the key."""
 
 
@@ -146,7 +149,7 @@ def load_scene(path: str | Path = DEFAULT_SCENE) -> Scene:
     except (OSError, UnicodeDecodeError) as error:
         raise SceneError(f"{source}: cannot read the scene: {error}") from error
     except yaml.YAMLError as error:
-        raise SceneError(f"{source}: not valid YAML: {error}") from error
+        raise SceneError(yaml_error_line(str(source), error)) from error
     reader = _SceneReader(source)
     root = reader.mapping(
         document, "", ("table", "home", "objects", "human_hand", "handover_zone", "named_poses")
