@@ -285,14 +285,16 @@ class Supervisor:
     def _shutdown(self) -> None:
         """SIGTERM to the services, then the router; SIGKILL after the grace period."""
         for group in (self.services, [self.router]):
-            running = [c for c in group if c.process is not None and c.process.poll() is None]
-            for child in running:
+            running = [
+                (child, child.process)
+                for child in group
+                if child.process is not None and child.process.poll() is None
+            ]
+            for _, process in running:
                 with contextlib.suppress(ProcessLookupError):
-                    child.process.send_signal(signal.SIGTERM)  # type: ignore[union-attr]
+                    process.send_signal(signal.SIGTERM)
             deadline = time.monotonic() + STOP_GRACE_S
-            for child in running:
-                process = child.process
-                assert process is not None
+            for child, process in running:
                 try:
                     process.wait(timeout=max(0.0, deadline - time.monotonic()))
                 except subprocess.TimeoutExpired:
