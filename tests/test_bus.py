@@ -12,14 +12,12 @@ import msgpack
 import pytest
 import zenoh
 
-from support.bus import running_service, service_status
-from support.router import ROOT, Router, wait_for
+from support.bus import ECHO, running_service, service_status
+from support.router import Router, wait_for
 from tandem.bus import Bus, BusError
 from tandem.config import BusConfig
 from tandem.messages import TOPICS, Gesture, Suggestion
 from tandem.schema import MAX_STRING, MessageError
-
-ECHO = str(ROOT / "tests" / "support" / "echo_service.py")
 
 
 def gesture(label: str = "pick_up", seq: int = 1) -> Gesture:

@@ -12,7 +12,6 @@ import re
 import signal
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -20,26 +19,25 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from support.bus import (
+    FINAL,
+    Recorder,
+    describe,
+    health,
+    service_status,
+    start_service,
+    stop_services,
+)
 from support.netns import Partition, PartitionUnavailable
 from support.router import Router, free_port, wait_for
 from tandem.bus import Bus
 from tandem.config import BusConfig
 from tandem.launcher import tandem_command
-from tandem.messages import (
-    TOPICS,
-    BackendDescription,
-    JointCommand,
-    JointState,
-    RobotCommand,
-    RobotFeedback,
-    ServiceStatus,
-    WorldObjects,
-)
+from tandem.messages import TOPICS, JointState, RobotCommand, RobotFeedback
 from tandem.planner import find_task
+from tandem.sim import DEADMAN_S
 
 TASK = find_task("screwing")
-DEADMAN_S = 0.1
-FINAL = ("succeeded", "failed", "cancelled")
 
 
 def report(what: str, value_s: float) -> None:
@@ -47,140 +45,86 @@ def report(what: str, value_s: float) -> None:
     print(f"\n[fault figure] {what}: {value_s * 1e3:.1f} ms", file=sys.stderr)
 
 
-class Watch:
-    """Everything the robot side says, with wall-clock arrival times [s, monotonic]."""
-
-    def __init__(self, bus: Bus) -> None:
-        self.bus = bus
-        self.lock = threading.Lock()
-        self.states: list[tuple[float, JointState]] = []
-        self.joint_commands: list[tuple[float, JointCommand]] = []
-        self.feedback: list[tuple[float, RobotFeedback]] = []
-        self.commands: list[tuple[float, RobotCommand]] = []
-        self.objects: WorldObjects | None = None
-        bus.subscribe(TOPICS.joint_state, lambda m, k: self._add(self.states, m))
-        bus.subscribe(TOPICS.joint_command, lambda m, k: self._add(self.joint_commands, m))
-        bus.subscribe(TOPICS.robot_feedback, lambda m, k: self._add(self.feedback, m))
-        bus.subscribe(TOPICS.robot_command, lambda m, k: self._add(self.commands, m))
-        bus.subscribe(TOPICS.world_objects, self._on_objects)
-
-    def _add(self, table: list, message: object) -> None:
-        with self.lock:
-            table.append((time.monotonic(), message))
-            if len(table) > 20_000:
-                del table[:10_000]
-
-    def _on_objects(self, objects: WorldObjects, key: str) -> None:
-        self.objects = objects
-
-    def latest(self) -> JointState:
-        with self.lock:
-            return self.states[-1][1]
-
-    def states_after(self, wall_s: float) -> list[JointState]:
-        with self.lock:
-            return [state for at, state in self.states if at > wall_s]
-
-    def reports(self, status: str, after_s: float = 0.0) -> list[tuple[float, RobotFeedback]]:
-        with self.lock:
-            return [(at, f) for at, f in self.feedback if f.status == status and at > after_s]
-
-    def status(self, service: str, timeout_s: float = 3.0) -> ServiceStatus | None:
-        for _, reply in self.bus.query(TOPICS.status, timeout_s, service=service):
-            if isinstance(reply, ServiceStatus):
-                return reply
-        return None
-
-    def health(self, service: str, name: str) -> object:
-        status = self.status(service)
-        return None if status is None else status.health.get(name)
-
-    def describe(self) -> BackendDescription:
-        replies = self.bus.query(TOPICS.describe, 5.0)
-        assert replies and isinstance(replies[0][1], BackendDescription), replies
-        return replies[0][1]
-
-
-def spawn_service(router: Router, name: str, *arguments: str) -> subprocess.Popen[bytes]:
-    """``tandem run NAME ARGUMENTS``, its output discarded (a pipe nobody reads would block
-    the service once full)."""
-    return subprocess.Popen(
-        [*tandem_command("run", name, *arguments)],
-        env=router.env,
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+def record_robot(bus: Bus) -> Recorder:
+    """Everything the robot side says, with arrival times [s, monotonic]."""
+    return Recorder(
+        bus, TOPICS.joint_state, TOPICS.joint_command, TOPICS.robot_feedback, TOPICS.robot_command
     )
 
 
-def start_sim(router: Router) -> subprocess.Popen[bytes]:
-    return spawn_service(router, "sim", "--backend", "kinematic", "--headless")
+def start(router: Router, name: str, *arguments: str) -> subprocess.Popen[str]:
+    """``tandem run NAME ARGUMENTS``, its output discarded."""
+    return start_service(router, ("-m", "tandem", "run", name, *arguments), quiet=True)
 
 
-def stop_all(processes: list[subprocess.Popen]) -> None:
-    for process in processes:
-        if process.poll() is None:
-            process.send_signal(signal.SIGCONT)
-            process.terminate()
-    for process in processes:
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+def start_sim(router: Router) -> subprocess.Popen[str]:
+    return start(router, "sim", "--backend", "kinematic", "--headless")
 
 
 @pytest.fixture
 def cell(
     router: Router, tmp_path: Path
-) -> Iterator[tuple[Watch, dict[str, subprocess.Popen[bytes]]]]:
+) -> Iterator[tuple[Recorder, dict[str, subprocess.Popen[str]]]]:
     """Kinematic backend, controller and planner processes (the planner starts the task:
-    its first robot steps need no human); a watch on the bus."""
+    its first robot steps need no human); a recorder on the bus."""
     processes = {
         "sim": start_sim(router),
-        "controller": spawn_service(router, "controller"),
-        "planner": spawn_service(
+        "controller": start(router, "controller"),
+        "planner": start(
             router, "planner", "--task", str(TASK), "--journal", str(tmp_path / "journal")
         ),
     }
     try:
         with Bus("watch", router.config) as bus:
-            watch = Watch(bus)
+            recorder = record_robot(bus)
             assert wait_for(lambda: set(processes) <= set(bus.alive(0.5)), 60.0)
-            yield watch, processes
+            yield recorder, processes
     finally:
-        stop_all(list(processes.values()))
+        stop_services(processes.values())
 
 
-def running_command(watch: Watch, after_s: float = 0.0, timeout_s: float = 30.0) -> RobotFeedback:
+def reports(recorder: Recorder, status: str, after_s: float = 0.0) -> list[RobotFeedback]:
+    """The feedback of ``status`` that arrived after ``after_s`` [s, monotonic]."""
+    return [f for f in recorder.messages(TOPICS.robot_feedback, after_s) if f.status == status]
+
+
+def running_command(
+    recorder: Recorder, after_s: float = 0.0, timeout_s: float = 30.0
+) -> RobotFeedback:
     """The first command reported running after ``after_s``."""
-    assert wait_for(lambda: watch.reports("running", after_s), timeout_s), watch.feedback
-    return watch.reports("running", after_s)[0][1]
+    assert wait_for(lambda: reports(recorder, "running", after_s), timeout_s), recorder.messages(
+        TOPICS.robot_feedback
+    )
+    return reports(recorder, "running", after_s)[0]
 
 
-def final_report(watch: Watch, command_id: str, timeout_s: float = 30.0) -> RobotFeedback:
-    def final() -> RobotFeedback | None:
-        with watch.lock:
-            return next(
-                (f for _, f in watch.feedback if f.id == command_id and f.status in FINAL), None
-            )
-
-    assert wait_for(final, timeout_s), (command_id, watch.feedback[-10:])
-    result = final()
-    assert result is not None
+def final_report(recorder: Recorder, command_id: str, timeout_s: float = 30.0) -> RobotFeedback:
+    result = recorder.wait(
+        TOPICS.robot_feedback, lambda f: f.id == command_id and f.status in FINAL, timeout_s
+    )
+    assert result is not None, (command_id, recorder.messages(TOPICS.robot_feedback)[-10:])
     return result
 
 
-def gripper_error(watch: Watch, arm: str, pose_name: str) -> float:
+def gripper_error(watch: Recorder, arm: str, pose_name: str) -> float:
     """Distance [m] of ``arm``'s gripper (from the backend's joint state) to a named pose."""
     from tandem.sim.kinematics import BaxterKinematics
 
-    state = watch.latest()
+    state = watch.latest(TOPICS.joint_state)
     poses = BaxterKinematics().gripper_poses(dict(zip(state.names, state.positions, strict=True)))
-    named = watch.describe().named_poses
+    named = describe(watch.bus).named_poses
     target = named.get(f"{arm}/{pose_name}", named.get(pose_name))
     assert target is not None
     return float(np.linalg.norm(poses[f"{arm}_gripper"].position - np.array(target[:3])))
+
+
+def hold_times(bus: Bus) -> tuple[float, float]:
+    """When the backend began to hold and when its last joint command came [s, backend
+    time], from its health."""
+    sim = service_status(bus, "sim").health
+    held_s, last_s = sim["held_since_s"], sim["last_command_s"]
+    assert isinstance(held_s, float) and isinstance(last_s, float), sim
+    return held_s, last_s
 
 
 def hold_after(states: list[JointState], start_stamp: float) -> float | None:
@@ -210,21 +154,21 @@ def test_dead_backend_stops_the_controller_and_pauses_the_planner(router: Router
     assert age_ms <= 100, failed.reason  # the controller's own measure of the state's age
 
     def zero_commands() -> list[float]:
-        with watch.lock:
-            return [
-                at for at, c in watch.joint_commands if at > killed_at and not any(c.velocities)
-            ]
+        return [
+            at for at, c in watch.arrivals(TOPICS.joint_command, killed_at) if not any(c.velocities)
+        ]
 
     assert wait_for(zero_commands, 5.0), "the controller never commanded zero velocity"
     zero = zero_commands()
     report("sim SIGKILL -> controller commands zero velocity", zero[0] - killed_at)
-    assert wait_for(lambda: watch.health("planner", "paused") is True, 5.0)
-    assert watch.health("planner", "paused_for") == "sim"
-    commands_before = len(watch.commands)
+    assert wait_for(lambda: health(watch.bus, "planner", "paused") is True, 5.0)
+    assert health(watch.bus, "planner", "paused_for") == "sim"
+    paused_at = time.monotonic()
     time.sleep(2.0)  # longer than the retry delay: the planner sends nothing while paused
-    assert len(watch.commands) == commands_before, watch.commands[commands_before:]
-    health = watch.status("controller").health  # type: ignore[union-attr]
-    assert health["stale"] is True and "joint state stale" in str(health["stale_reason"])
+    sent = watch.messages(TOPICS.robot_command, paused_at)
+    assert sent == [], sent
+    controller = service_status(watch.bus, "controller").health
+    assert controller["stale"] is True and "joint state stale" in str(controller["stale_reason"])
 
     processes["sim"] = start_sim(router)  # as the launcher would
     restarted_at = time.monotonic()
@@ -234,36 +178,35 @@ def test_dead_backend_stops_the_controller_and_pauses_the_planner(router: Router
     done = final_report(watch, retry.id, 30.0)
     assert done.status == "succeeded", done
     assert gripper_error(watch, "left", "plate_approach") < 0.005
-    planner = watch.status("planner")
-    assert planner is not None and planner.health["paused"] is False
+    planner = service_status(watch.bus, "planner")
+    assert planner.health["paused"] is False
     assert planner.health["pauses"] == 1.0
 
 
 @pytest.mark.slow
 def test_dead_controller_the_backend_holds_within_the_deadman(router: Router) -> None:
     sim = start_sim(router)
-    controller = spawn_service(router, "controller")
+    controller = start(router, "controller")
     try:
         with Bus("watch", router.config) as bus:
-            watch = Watch(bus)
-            assert wait_for(lambda: watch.health("controller", "stale") is False, 60.0)
+            watch = record_robot(bus)
+            assert wait_for(lambda: health(bus, "controller", "stale") is False, 60.0)
             bus.publisher(TOPICS.robot_command).put(
                 RobotCommand(id="long", command="position", arm="right", pose="retreat")
             )
             running_command(watch)
             time.sleep(0.3)
-            seen = watch.latest().stamp  # backend time when the controller dies (or just before)
+            seen = watch.latest(TOPICS.joint_state).stamp  # when the controller dies (or before)
             controller.send_signal(signal.SIGKILL)
             killed_at = time.monotonic()
-            assert wait_for(lambda: watch.health("sim", "holding") is True, 5.0)
+            assert wait_for(lambda: health(bus, "sim", "holding") is True, 5.0)
             report("controller SIGKILL -> backend holds (wall)", time.monotonic() - killed_at)
-            health = watch.status("sim").health  # type: ignore[union-attr]
-            held_s, last_s = float(health["held_since_s"]), float(health["last_command_s"])
+            held_s, last_s = hold_times(bus)
             assert held_s - last_s == pytest.approx(DEADMAN_S, abs=1e-9)
             assert held_s - seen <= DEADMAN_S + 0.05, (held_s, seen)  # `seen` was a little late
             report("controller SIGKILL -> backend holds (backend time)", held_s - seen)
-            assert wait_for(lambda: watch.latest().stamp > held_s + 1.0, 10.0)
-            states = watch.states_after(killed_at)
+            assert wait_for(lambda: watch.latest(TOPICS.joint_state).stamp > held_s + 1.0, 10.0)
+            states = watch.messages(TOPICS.joint_state, killed_at)
             held = [s for s in states if s.stamp >= held_s]
             assert len(held) > 100
             assert all(s.positions == held[0].positions for s in held), "drift while holding"
@@ -272,7 +215,7 @@ def test_dead_controller_the_backend_holds_within_the_deadman(router: Router) ->
             assert moved and moved[0].positions != held[0].positions  # it was moving till then
             assert hold_after(states, seen) == pytest.approx(held_s, abs=0.005)
     finally:
-        stop_all([controller, sim])
+        stop_services([controller, sim])
 
 
 @pytest.mark.slow
@@ -289,7 +232,7 @@ def test_router_restart_services_reconnect_and_the_run_goes_on(router: Router, c
     expected = {"sim", "controller", "planner"}
     assert wait_for(lambda: expected <= set(watch.bus.alive(0.2)), 20.0, 0.02)
     report("router back -> every service alive again", time.monotonic() - listening_at)
-    assert wait_for(lambda: watch.states_after(time.monotonic() - 0.05), 10.0)
+    assert wait_for(lambda: watch.messages(TOPICS.joint_state, time.monotonic() - 0.05), 10.0)
     report("router SIGKILL -> joint state flows again", time.monotonic() - killed_at)
     # the step that ran fails (stale joint state); the planner learns it from the feedback, or
     # from the controller when it sends the step again, offers it again, and the task goes on
@@ -300,9 +243,7 @@ def test_router_restart_services_reconnect_and_the_run_goes_on(router: Router, c
     assert final.status == "succeeded", final
     first_final = final_report(watch, first.id, 5.0)
     assert first_final.status == "failed" and "joint state stale" in first_final.reason
-    with watch.lock:
-        sent = [c for _, c in watch.commands]
-    command = next(c for c in sent if c.id == retry.id)
+    command = next(c for c in watch.messages(TOPICS.robot_command) if c.id == retry.id)
     assert command.command == "position" and command.pose is not None
     assert gripper_error(watch, command.arm, command.pose) < 0.005
 
@@ -351,40 +292,40 @@ def test_network_partition_the_robot_holds_and_the_run_goes_on(tmp_path: Path) -
             Bus("watch-backend", backend_config) as backend_bus,
             Bus("watch-control", control_config) as control_bus,
         ):
-            robot = Watch(backend_bus)  # the backend's side: joint states in backend time
-            control = Watch(control_bus)  # the controller's side: feedback, status
+            robot = record_robot(backend_bus)  # the backend's side: joint states in its time
+            control = record_robot(control_bus)  # the controller's side: feedback, status
             assert wait_for(
                 lambda: {"sim", "controller", "planner"} <= set(control_bus.alive(0.5)), 90.0
             ), partition.logs()
             first = running_command(control, timeout_s=60.0)
             time.sleep(0.3)
-            seen = robot.latest().stamp
+            seen = robot.latest(TOPICS.joint_state).stamp
             partition.cut()
             cut_at = time.monotonic()
-            assert wait_for(lambda: robot.health("sim", "holding") is True, 5.0)
-            health = robot.status("sim").health  # type: ignore[union-attr]
-            held_s = float(health["held_since_s"])
-            assert held_s - float(health["last_command_s"]) == pytest.approx(DEADMAN_S, abs=1e-9)
+            assert wait_for(lambda: health(backend_bus, "sim", "holding") is True, 5.0)
+            held_s, last_s = hold_times(backend_bus)
+            assert held_s - last_s == pytest.approx(DEADMAN_S, abs=1e-9)
             assert held_s - seen <= DEADMAN_S + 0.05, (held_s, seen)  # the cut takes a moment
             report("link cut -> backend holds (backend time)", held_s - seen)
             failed = final_report(control, first.id, 10.0)
             assert "joint state stale" in failed.reason, failed
-            assert wait_for(lambda: control.health("planner", "paused") is True, 5.0)
+            assert wait_for(lambda: health(control_bus, "planner", "paused") is True, 5.0)
             report("link cut -> planner paused", time.monotonic() - cut_at)
-            assert wait_for(lambda: robot.latest().stamp > held_s + 1.0, 10.0)
-            held = [s for s in robot.states_after(cut_at) if s.stamp >= held_s]
+            assert wait_for(lambda: robot.latest(TOPICS.joint_state).stamp > held_s + 1.0, 10.0)
+            held = [s for s in robot.messages(TOPICS.joint_state, cut_at) if s.stamp >= held_s]
             assert all(s.positions == held[0].positions for s in held), "drift while cut off"
             partition.mend()
             mended_at = time.monotonic()
-            assert wait_for(lambda: control.health("planner", "paused") is False, 20.0)
+            assert wait_for(lambda: health(control_bus, "planner", "paused") is False, 20.0)
             report("link mended -> planner resumed", time.monotonic() - mended_at)
             retry = running_command(control, mended_at, 30.0)
             report("link mended -> a robot step runs again", time.monotonic() - mended_at)
             done = final_report(control, retry.id, 30.0)
             assert done.status == "succeeded", done
-            assert robot.latest().positions != held[0].positions  # the arm moved again
+            moved = robot.latest(TOPICS.joint_state).positions
+            assert moved != held[0].positions  # the arm moved again
     finally:
-        stop_all(processes)
+        stop_services(processes)
         partition.destroy()
 
 
@@ -437,7 +378,7 @@ def test_every_service_sigkilled_in_turn_during_the_demo(tmp_path: Path) -> None
         config = BusConfig(connect=(endpoint,), listen=(endpoint,), prefix=prefix)
         assert wait_for(lambda: len(_children(cell.pid)) == 4, 60.0, 0.1), log.read_text()
         with Bus("watch", config) as bus:
-            watch = Watch(bus)
+            watch = record_robot(bus)
             expected = {"sim", "har", "controller", "planner"}
             assert wait_for(lambda: expected <= set(bus.alive(0.5)), 60.0), log.read_text()
 
@@ -466,21 +407,21 @@ def test_every_service_sigkilled_in_turn_during_the_demo(tmp_path: Path) -> None
 
             def step_between() -> bool:
                 nonlocal step_id
-                with watch.lock:
-                    poses = {c.id: c.pose for _, c in watch.commands}
-                    over = {f.id for _, f in watch.feedback if f.status in FINAL}
+                poses = {c.id: c.pose for c in watch.messages(TOPICS.robot_command)}
+                feedback = watch.messages(TOPICS.robot_feedback)
+                over = {f.id for f in feedback if f.status in FINAL}
                 running = [
                     f.id
-                    for _, f in watch.reports("running")
-                    if poses.get(f.id) in between and f.id not in over
+                    for f in feedback
+                    if f.status == "running" and poses.get(f.id) in between and f.id not in over
                 ]
                 step_id = running[-1] if running else ""
                 return bool(step_id)
 
-            assert wait_for(step_between, 60.0), watch.commands
+            assert wait_for(step_between, 60.0), watch.messages(TOPICS.robot_command)
             at = kill("controller")
             assert wait_for(
-                lambda: any(f.id == step_id for _, f in watch.reports("running", at)), 60.0
+                lambda: any(f.id == step_id for f in reports(watch, "running", at)), 60.0
             ), "the step was not sent again to the restarted controller"
             # the demo joins the whole cell (it refuses one with a service missing) while
             # the robot works; HAR and the planner die while the person works with it
@@ -499,7 +440,7 @@ def test_every_service_sigkilled_in_turn_during_the_demo(tmp_path: Path) -> None
             kill("har")
             # the planner while the person performs a gesture: HAR sends the recent gestures
             # again when the planner is back, the planner drops those it journaled already
-            assert wait_for(lambda: watch.health("human", "acting") is True, 60.0)
+            assert wait_for(lambda: health(bus, "human", "acting") is True, 60.0)
             kill("planner")
         stdout, stderr = demo.communicate(timeout=180)
     finally:

@@ -17,12 +17,13 @@ import numpy as np
 import pytest
 import yaml
 
+from support.bus import ECHO, probe_status, running_service
 from support.router import ROOT, Router, free_port, wait_for
 from tandem.bus import Bus, BusError
 from tandem.compose import check_compose, compose_document
 from tandem.config import BusConfig
 from tandem.launcher import LAUNCHER, Supervisor, cell_supervisor, tandem_command
-from tandem.messages import TOPICS, ImuBatch, ServiceStatus
+from tandem.messages import TOPICS, ImuBatch
 from tandem.recordings import Recording, write_native
 from tandem.services import SERVICES, LaunchOptions, find_service
 from tandem.status import NO_LAUNCHER, NOT_LAUNCHED, collect_status, format_status
@@ -44,16 +45,6 @@ sys.exit(supervisor.run())
 """
 
 
-def echo_status(config: BusConfig) -> ServiceStatus | None:
-    try:
-        bus = Bus("probe", config, connect_timeout_s=5.0)
-    except BusError:  # the router is not up yet (slow on a loaded machine)
-        return None
-    with bus:
-        replies = bus.query(TOPICS.status, 1.0, service="echo")
-    return replies[0][1] if replies and isinstance(replies[0][1], ServiceStatus) else None
-
-
 def alive_pids(pids: list[int]) -> list[int]:
     alive = []
     for pid in pids:
@@ -72,7 +63,7 @@ def launched():
     endpoint = f"tcp/127.0.0.1:{port}"
     prefix = f"launch{os.getpid()}"
     env = dict(os.environ, TANDEM_CONNECT=endpoint, TANDEM_LISTEN=endpoint, TANDEM_PREFIX=prefix)
-    script = LAUNCH_SCRIPT.format(echo=str(ROOT / "tests" / "support" / "echo_service.py"))
+    script = LAUNCH_SCRIPT.format(echo=ECHO)
     process = subprocess.Popen(
         [sys.executable, "-c", script],
         env=env,
@@ -81,7 +72,7 @@ def launched():
         text=True,
     )
     config = BusConfig(connect=(endpoint,), prefix=prefix)
-    assert wait_for(lambda: echo_status(config) is not None, 20.0), "cell did not come up"
+    assert wait_for(lambda: probe_status(config, "echo") is not None, 20.0), "cell did not come up"
     yield process, config
     if process.poll() is None:
         process.kill()
@@ -90,14 +81,15 @@ def launched():
 
 def test_crashed_service_is_restarted(launched) -> None:
     process, config = launched
-    first = echo_status(config)
+    first = probe_status(config, "echo")
     assert first is not None
     os.kill(first.pid, signal.SIGKILL)
     assert first.health["started_as"] == "first"
     assert wait_for(
-        lambda: (status := echo_status(config)) is not None and status.pid != first.pid, 10.0
+        lambda: (status := probe_status(config, "echo")) is not None and status.pid != first.pid,
+        10.0,
     ), "echo was not restarted"
-    restarted = echo_status(config)
+    restarted = probe_status(config, "echo")
     assert restarted is not None and restarted.health["started_as"] == "restart"
     process.send_signal(signal.SIGINT)
     output = process.communicate(timeout=10)[0]
@@ -107,7 +99,7 @@ def test_crashed_service_is_restarted(launched) -> None:
 
 def test_ctrl_c_stops_everything_quickly(launched) -> None:
     process, config = launched
-    status = echo_status(config)
+    status = probe_status(config, "echo")
     assert status is not None
     started = time.monotonic()
     process.send_signal(signal.SIGINT)
@@ -184,9 +176,8 @@ def test_status_shows_a_service_the_launcher_restarts() -> None:
 
 
 def test_inject_gesture_reaches_subscribers(router: Router) -> None:
-    echo = router.spawn(str(ROOT / "tests" / "support" / "echo_service.py"))
-    try:
-        assert wait_for(lambda: echo_status(router.config) is not None, 15.0)
+    with running_service(router, "echo", ECHO):
+        assert wait_for(lambda: probe_status(router.config, "echo") is not None, 15.0)
         result = subprocess.run(
             [*tandem_command("inject", "gesture", "screwing", "--confidence", "0.8")],
             env=router.env,
@@ -195,10 +186,12 @@ def test_inject_gesture_reaches_subscribers(router: Router) -> None:
             timeout=30,
         )
         assert result.returncode == 0, result.stderr
-        assert wait_for(lambda: echo_status(router.config).health["seen"] == 1)  # type: ignore[union-attr]
-    finally:
-        echo.terminate()
-        echo.wait(timeout=10)
+        assert wait_for(
+            lambda: (
+                (status := probe_status(router.config, "echo")) is not None
+                and status.health["seen"] == 1
+            )
+        )
 
 
 def test_inject_gesture_rejects_bad_confidence(router: Router) -> None:

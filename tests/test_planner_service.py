@@ -3,54 +3,59 @@
 from __future__ import annotations
 
 import signal
-import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 import zenoh
 
+from support.bus import Recorder, running_service, service_status, start_service
 from support.fuzz import bad_payloads
-from support.router import Router, running_service, wait_for
+from support.router import Router, wait_for
 from tandem.bus import Bus
-from tandem.messages import (
-    TOPICS,
-    Gesture,
-    PlannerState,
-    RobotCommand,
-    RobotFeedback,
-    ServiceStatus,
-)
+from tandem.messages import TOPICS, Gesture, PlannerState, RobotCommand, RobotFeedback
 from tandem.planner import find_task, load_task
+from tandem.planner.journal import FinalStatus
 
 TASK = find_task("screwing")
 GESTURES = {name: meaning.gesture for name, meaning in load_task(TASK).actions.items()}
 
 
-class Cell:
-    """Stands in for HAR (publishes gestures) and for the controller (answers commands)."""
+def planner_state(bus: Bus) -> PlannerState:
+    """The planner's state, from the one planner answering."""
+    replies = bus.query(TOPICS.planner_state_query, 2.0)
+    assert len(replies) == 1 and isinstance(replies[0][1], PlannerState), replies
+    return replies[0][1]
 
-    def __init__(self, bus: Bus, succeed: bool = True) -> None:
+
+class Peers:
+    """HAR and the controller as the planner sees them: gestures sent, every command
+    acknowledged as a controller would, commands and planner states recorded."""
+
+    def __init__(self, bus: Bus) -> None:
         self.bus = bus
-        self.commands: list[RobotCommand] = []
-        self.states: list[PlannerState] = []
-        self.succeed = succeed
-        self.changed = threading.Condition()
+        self.recorder = Recorder(bus, TOPICS.robot_command, TOPICS.planner_state)
         self.gestures = bus.publisher(TOPICS.gesture)
         self.feedback = bus.publisher(TOPICS.robot_feedback)
         self.seq = 0
         self.finished: set[str] = set()
-        bus.subscribe(TOPICS.robot_command, self._on_command)
-        bus.subscribe(TOPICS.planner_state, self._on_state)
+        bus.subscribe(TOPICS.robot_command, self._acknowledge)
 
-    def _on_command(self, command: RobotCommand, key: str) -> None:
-        self.commands.append(command)
-        self.feedback.put(RobotFeedback(id=command.id, status="accepted"))  # as a controller
+    def _acknowledge(self, command: RobotCommand, key: str) -> None:
+        self.feedback.put(RobotFeedback(id=command.id, status="accepted"))
 
-    def _on_state(self, state: PlannerState, key: str) -> None:
-        self.states.append(state)
+    @property
+    def commands(self) -> list[RobotCommand]:
+        """The robot commands sent so far, in order."""
+        return self.recorder.messages(TOPICS.robot_command)
 
-    def finish(self, command: RobotCommand, status: str = "succeeded", reason: str = "") -> None:
+    def finish(
+        self,
+        command: RobotCommand,
+        status: FinalStatus = "succeeded",
+        reason: str = "",
+    ) -> None:
         self.feedback.put(RobotFeedback(id=command.id, status=status, reason=reason))
 
     def gesture(self, label: str) -> None:
@@ -60,14 +65,7 @@ class Cell:
         )
 
     def state(self) -> PlannerState:
-        replies = self.bus.query(TOPICS.planner_state_query, 2.0)
-        assert len(replies) == 1 and isinstance(replies[0][1], PlannerState), replies
-        return replies[0][1]
-
-    def status(self) -> ServiceStatus:
-        replies = self.bus.query(TOPICS.status, 2.0, service="planner")
-        assert len(replies) == 1 and isinstance(replies[0][1], ServiceStatus), replies
-        return replies[0][1]
+        return planner_state(self.bus)
 
     def run_to_completion(self, limit: int = 40) -> list[str]:
         """Acts every step the planner asks for (robot: succeed; human: gesture); returns what
@@ -108,14 +106,12 @@ def running_planner(router: Router, journal: Path, *extra: str):
 
 
 @pytest.fixture
-def cell(router: Router):
+def cell(router: Router) -> Iterator[Peers]:
     with Bus("cell", router.config) as bus:
-        instance = Cell(bus)
-        instance._finished = set()
-        yield instance
+        yield Peers(bus)
 
 
-def test_first_plan_and_first_robot_command(router: Router, cell: Cell, tmp_path: Path) -> None:
+def test_first_plan_and_first_robot_command(router: Router, cell: Peers, tmp_path: Path) -> None:
     with running_planner(router, tmp_path / "journal"):
         state = cell.state()
         assert state.plan == ("h8", "h4", "h2", "h1")
@@ -126,7 +122,7 @@ def test_first_plan_and_first_robot_command(router: Router, cell: Cell, tmp_path
         assert (first.command, first.arm, first.pose) == ("position", "left", "plate_approach")
 
 
-def test_optimal_cooperation_runs_to_the_root(router: Router, cell: Cell, tmp_path: Path) -> None:
+def test_optimal_cooperation_runs_to_the_root(router: Router, cell: Peers, tmp_path: Path) -> None:
     with running_planner(router, tmp_path / "journal"):
         assert wait_for(lambda: len(cell.commands) == 1)
         done = cell.run_to_completion()
@@ -140,13 +136,13 @@ def test_optimal_cooperation_runs_to_the_root(router: Router, cell: Cell, tmp_pa
             "h8",
         ]
         assert any(step.startswith("human:") for step in done)
-        status = cell.status()
+        status = service_status(cell.bus, "planner")
         assert status.errors == {}
         assert status.health["solved"] is True
 
 
 def test_out_of_context_gesture_enters_null_mode(
-    router: Router, cell: Cell, tmp_path: Path
+    router: Router, cell: Peers, tmp_path: Path
 ) -> None:
     with running_planner(router, tmp_path / "journal"):
         assert wait_for(lambda: len(cell.commands) == 1)
@@ -158,18 +154,18 @@ def test_out_of_context_gesture_enters_null_mode(
 
 
 def test_unknown_gesture_labels_are_counted_and_ignored(
-    router: Router, cell: Cell, tmp_path: Path
+    router: Router, cell: Peers, tmp_path: Path
 ) -> None:
     with running_planner(router, tmp_path / "journal"):
         before = cell.state()
         cell.gesture("wave_hello")
-        assert wait_for(lambda: cell.status().health["ignored_gestures"] == 1)
+        assert wait_for(lambda: service_status(cell.bus, "planner").health["ignored_gestures"] == 1)
         after = cell.state()
         assert (after.mode, after.plan, after.nodes) == (before.mode, before.plan, before.nodes)
 
 
 def test_sigkill_and_restart_resumes_from_the_journal(
-    router: Router, cell: Cell, tmp_path: Path
+    router: Router, cell: Peers, tmp_path: Path
 ) -> None:
     journal = tmp_path / "journal"
     with running_planner(router, journal) as planner:
@@ -201,7 +197,7 @@ def test_sigkill_and_restart_resumes_from_the_journal(
         assert len(ids) == len(set(ids)) + 1, ids  # only the outstanding one was sent twice
 
 
-def test_fresh_starts_over(router: Router, cell: Cell, tmp_path: Path) -> None:
+def test_fresh_starts_over(router: Router, cell: Peers, tmp_path: Path) -> None:
     journal = tmp_path / "journal"
     with running_planner(router, journal):
         assert wait_for(lambda: len(cell.commands) == 1)
@@ -229,8 +225,8 @@ def test_bad_journal_is_a_clear_error(
 ) -> None:
     journal = tmp_path / "journal"
     journal.write_text(content)
-    process = router.spawn(
-        "-m", "tandem", "run", "planner", "--task", str(TASK), "--journal", str(journal)
+    process = start_service(
+        router, ("-m", "tandem", "run", "planner", "--task", str(TASK), "--journal", str(journal))
     )
     _, stderr = process.communicate(timeout=30)
     assert process.returncode == 2
@@ -241,7 +237,7 @@ def test_bad_journal_is_a_clear_error(
 def test_bad_task_file_is_a_clear_error(router: Router, tmp_path: Path) -> None:
     task = tmp_path / "task.yaml"
     task.write_text("name: broken\nroot: missing\nnodes: []\nhyperarcs: []\n")
-    process = router.spawn("-m", "tandem", "run", "planner", "--task", str(task))
+    process = start_service(router, ("-m", "tandem", "run", "planner", "--task", str(task)))
     _, stderr = process.communicate(timeout=30)
     assert process.returncode == 2
     assert str(task) in stderr
@@ -261,7 +257,7 @@ def test_unacknowledged_commands_are_sent_again(router: Router, tmp_path: Path) 
         assert len(commands) == count  # acknowledged: no more copies
 
 
-def test_fuzzed_inputs_change_nothing(router: Router, cell: Cell, tmp_path: Path) -> None:
+def test_fuzzed_inputs_change_nothing(router: Router, cell: Peers, tmp_path: Path) -> None:
     journal = tmp_path / "journal"
     with running_planner(router, journal) as planner:
         assert wait_for(lambda: len(cell.commands) == 1)
@@ -290,7 +286,9 @@ def test_fuzzed_inputs_change_nothing(router: Router, cell: Cell, tmp_path: Path
                     bus.session.get(bus.key(TOPICS.planner_state_query), payload=payload)
                 )
                 assert len(replies) == 1 and replies[0].ok is not None
-        assert wait_for(lambda: sum(cell.status().errors.values()) == sent, 20.0)
+        assert wait_for(
+            lambda: sum(service_status(cell.bus, "planner").errors.values()) == sent, 20.0
+        )
         after = cell.state()
         assert (after.nodes, after.hyperarcs, after.plan, after.mode) == (
             before.nodes,

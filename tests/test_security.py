@@ -18,6 +18,7 @@ import pytest
 import yaml
 from cryptography import x509
 
+from support.bus import start_service, stop_services
 from support.demo import run_demo
 from support.router import ROOT, free_port, wait_for, wait_port
 from tandem.acl import PRINCIPALS, access_control, find_principal
@@ -62,21 +63,20 @@ class SecureRouter:
         base = BusConfig(connect=(endpoint,), listen=(endpoint,), prefix=f"secure{os.getpid()}")
         self.cell: SecureCell = secure_cell(base, secrets.directory, mtls)
         self.endpoint = self.cell.connect[0]
-        self.process = self.spawn("router", "-m", "tandem", "router")
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "tandem", "router"],
+            env=self.env("router"),
+            stdin=subprocess.DEVNULL,
+            preexec_fn=die_with_parent,
+        )
         wait_port(self.port)
 
     def config(self, name: str) -> BusConfig:
         return self.cell.config(name)
 
-    def spawn(self, name: str, *arguments: str) -> subprocess.Popen[bytes]:
-        """``python ARGUMENTS`` with the environment of ``name`` (router or principal)."""
-        environment = dict(os.environ, PYTHONUNBUFFERED="1") | self.cell.environment(name)
-        return subprocess.Popen(
-            [sys.executable, *arguments],
-            env=environment,
-            stdin=subprocess.DEVNULL,
-            preexec_fn=die_with_parent,
-        )
+    def env(self, name: str) -> dict[str, str]:
+        """The environment of ``name`` (router or principal) in this cell."""
+        return dict(os.environ, PYTHONUNBUFFERED="1") | self.cell.environment(name)
 
     def stop(self) -> None:
         self.process.terminate()
@@ -100,13 +100,14 @@ def secure(secrets: Secrets) -> Iterator[SecureRouter]:
 
 
 @pytest.fixture(scope="module")
-def sim(secure: SecureRouter) -> Iterator[subprocess.Popen[bytes]]:
-    process = secure.spawn("sim", "-m", "tandem.sim", "--headless", "--backend", "kinematic")
+def sim(secure: SecureRouter) -> Iterator[subprocess.Popen[str]]:
+    process = start_service(
+        secure.env("sim"), ("-m", "tandem.sim", "--headless", "--backend", "kinematic"), quiet=True
+    )
     with Bus("probe", secure.config("observer")) as bus:
         assert wait_for(lambda: "sim" in bus.alive(0.5), 60.0), "the sim did not come up"
     yield process
-    process.terminate()
-    process.wait(timeout=20)
+    stop_services([process], stop_s=20.0)
 
 
 def open_bus(config: BusConfig) -> Bus:

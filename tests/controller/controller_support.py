@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from support.bus import FINAL
 from tandem.controller import Arrival, Cell, ControlLoop, ControlStep, DaqpSolver, Report
 from tandem.messages import HumanHand, RobotCommand
 from tandem.sim.service import create_backend
@@ -64,7 +65,7 @@ class Loop:
 
     def final(self, command_id: str) -> Report | None:
         for report in self.reports:
-            if report.id == command_id and report.status in ("succeeded", "failed", "cancelled"):
+            if report.id == command_id and report.status in FINAL:
                 return report
         return None
 

@@ -8,14 +8,14 @@ from pathlib import Path
 import pytest
 from sim_support import running_sim, solve_ik, states_since
 
-from support.bus import Recorder, describe, service_status
+from support.bus import Recorder, describe, service_status, start_service
 from support.router import wait_for
 from tandem.baxter import ARM_JOINTS
 from tandem.bus import Bus
 from tandem.messages import TOPICS, HumanHand, JointCommand
 from tandem.planner import find_task, load_task
+from tandem.sim.scene import DEFAULT_SCENE
 
-ROOT = Path(__file__).resolve().parents[2]
 ARM_JOINT_NAMES = ARM_JOINTS["left"] + ARM_JOINTS["right"]
 
 
@@ -182,12 +182,10 @@ def _position(probe: Recorder, name: str) -> tuple[float, float, float]:
 
 def test_bad_scene_file_is_a_clear_error(router, tmp_path: Path) -> None:
     scene = tmp_path / "cell.yaml"
-    scene.write_text(
-        (ROOT / "services" / "sim" / "workcell.yaml")
-        .read_text()
-        .replace("height: -0.20", "height: .nan")
+    scene.write_text(DEFAULT_SCENE.read_text().replace("height: -0.20", "height: .nan"))
+    process = start_service(
+        router, ("-m", "tandem.sim", "--backend", "kinematic", "--scene", str(scene))
     )
-    process = router.spawn("-m", "tandem.sim", "--backend", "kinematic", "--scene", str(scene))
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 2
     assert f"{scene}: table.height: must be finite" in stderr

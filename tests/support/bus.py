@@ -8,16 +8,25 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
-from typing import Any, TypeVar
+from pathlib import Path
+from typing import Any, TypeVar, get_args
 
 from support.router import Router, wait_for
-from tandem.bus import Bus
+from tandem.bus import Bus, BusError
+from tandem.config import BusConfig
 from tandem.messages import TOPICS, BackendDescription, ServiceStatus, Topic
+from tandem.planner.journal import FinalStatus
 from tandem.schema import Message
 
 M = TypeVar("M", bound=Message)
+
+FINAL: tuple[str, ...] = get_args(FinalStatus)
+"""The statuses that end a robot command in the controller's feedback."""
+
+ECHO = str(Path(__file__).with_name("echo_service.py"))
+"""The script of the echo service, a small service on the service frame (``echo``)."""
 
 
 class Recorder:
@@ -64,9 +73,10 @@ class Recorder:
 
     def latest(self, topic: Topic[M]) -> M:
         """The newest message of ``topic``; fails the test when none came."""
-        received = self.messages(topic)
-        assert received, f"nothing received on {topic.key}"
-        return received[-1]
+        with self._lock:
+            received = self._received[topic.key]
+            assert received, f"nothing received on {topic.key}"
+            return received[-1][1]
 
     def wait(
         self, topic: Topic[M], predicate: Callable[[M], bool], timeout_s: float = 10.0
@@ -88,13 +98,27 @@ def service_status(bus: Bus, service: str, timeout_s: float = 5.0) -> ServiceSta
     return replies[0][1]
 
 
+def first_status(bus: Bus, service: str, timeout_s: float = 3.0) -> ServiceStatus | None:
+    """The first status ``service`` answers, or ``None`` when none comes in ``timeout_s`` [s]."""
+    replies = bus.query(TOPICS.status, timeout_s, service=service)
+    return next((reply for _, reply in replies if isinstance(reply, ServiceStatus)), None)
+
+
+def probe_status(config: BusConfig, service: str, timeout_s: float = 1.0) -> ServiceStatus | None:
+    """:func:`first_status` on a bus of its own, opened on ``config`` for the query: ``None``
+    also when the router is not up yet (slow on a loaded machine)."""
+    try:
+        bus = Bus("probe-status", config, connect_timeout_s=5.0)
+    except BusError:
+        return None
+    with bus:
+        return first_status(bus, service, timeout_s)
+
+
 def health(bus: Bus, service: str, field: str, timeout_s: float = 3.0) -> object:
     """One field of a service's health, or ``None`` when it does not answer in time."""
-    replies = bus.query(TOPICS.status, timeout_s, service=service)
-    for _, reply in replies:
-        if isinstance(reply, ServiceStatus):
-            return reply.health.get(field)
-    return None
+    status = first_status(bus, service, timeout_s)
+    return None if status is None else status.health.get(field)
 
 
 def describe(bus: Bus, timeout_s: float = 5.0) -> BackendDescription:
@@ -105,15 +129,16 @@ def describe(bus: Bus, timeout_s: float = 5.0) -> BackendDescription:
 
 
 def start_service(
-    router: Router, command: Iterable[str], *, quiet: bool = False
+    router: Router | Mapping[str, str], command: Iterable[str], *, quiet: bool = False
 ) -> subprocess.Popen[str]:
     """Starts ``python COMMAND`` (``-m tandem run NAME ...``, a module or a script) with the
-    router's environment. Its output is piped for the test to read, or with ``quiet``
-    discarded (for long runs: a pipe nobody reads blocks the process once full)."""
+    router's environment (or the environment given). Its output is piped for the test to
+    read, or with ``quiet`` discarded (for long runs: a pipe nobody reads blocks the process
+    once full)."""
     output = subprocess.DEVNULL if quiet else subprocess.PIPE
     return subprocess.Popen(
         [sys.executable, *command],
-        env=router.env,
+        env=dict(router.env if isinstance(router, Router) else router),
         stdin=subprocess.DEVNULL,
         stdout=output,
         stderr=output,

@@ -7,15 +7,12 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 
-from tandem.bus import Bus
 from tandem.config import BusConfig
 
 ROOT = Path(__file__).resolve().parents[2]
-SHARED = ROOT.parent / "shared"
 
 
 def free_port() -> int:
@@ -67,18 +64,6 @@ class Router:
                 self.process.kill()
                 self.process.wait(timeout=5)
 
-    def spawn(self, *arguments: str, **kwargs: object) -> subprocess.Popen[str]:
-        """Starts ``python ARGUMENTS`` with this router's environment."""
-        return subprocess.Popen(
-            [sys.executable, *arguments],
-            env=self.env,
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-            **kwargs,  # type: ignore[arg-type]
-        )
-
 
 def wait_for(
     predicate: Callable[[], object], timeout_s: float = 5.0, interval_s: float = 0.01
@@ -90,28 +75,3 @@ def wait_for(
         if value or time.monotonic() > deadline:
             return bool(value)
         time.sleep(interval_s)
-
-
-@contextmanager
-def running_service(
-    router: Router,
-    name: str,
-    *arguments: str,
-    ready_s: float = 20.0,
-    stop_s: float = 10.0,
-    clean_exit: bool = False,
-) -> Iterator[subprocess.Popen[str]]:
-    """``python ARGUMENTS`` until the liveliness token of ``name`` shows; stopped on the way
-    out, where with ``clean_exit`` it must exit with 0 (unless the test killed it)."""
-    process = router.spawn(*arguments)
-    try:
-        with Bus("probe-alive", router.config) as bus:
-            if not wait_for(lambda: name in bus.alive(0.5), ready_s):
-                process.kill()
-                raise AssertionError(process.communicate()[1])
-        yield process
-    finally:
-        if process.poll() is None:
-            process.terminate()
-            code = process.wait(timeout=stop_s)
-            assert code == 0 or not clean_exit, f"{name} exited with {code}"
