@@ -244,17 +244,17 @@ def test_bad_task_file_is_a_clear_error(router: Router, tmp_path: Path) -> None:
 
 
 def test_unacknowledged_commands_are_sent_again(router: Router, tmp_path: Path) -> None:
-    commands: list[RobotCommand] = []
     with running_planner(router, tmp_path / "journal"), Bus("silent", router.config) as bus:
-        bus.subscribe(TOPICS.robot_command, lambda command, key: commands.append(command))
-        assert wait_for(lambda: len(commands) >= 2, 5.0)  # no "accepted": sent again
+        recorder = Recorder(bus, TOPICS.robot_command)
+        assert wait_for(lambda: len(recorder.messages(TOPICS.robot_command)) >= 2, 5.0)
+        commands = recorder.messages(TOPICS.robot_command)  # no "accepted": sent again
         assert commands[0] == commands[1]
         bus.publisher(TOPICS.robot_feedback).put(
             RobotFeedback(id=commands[0].id, status="accepted")
         )
-        count = len(commands)
+        count = len(recorder.messages(TOPICS.robot_command))
         time.sleep(2.5)
-        assert len(commands) == count  # acknowledged: no more copies
+        assert len(recorder.messages(TOPICS.robot_command)) == count  # acknowledged: no copies
 
 
 def test_fuzzed_inputs_change_nothing(router: Router, cell: Peers, tmp_path: Path) -> None:

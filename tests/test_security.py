@@ -18,7 +18,7 @@ import pytest
 import yaml
 from cryptography import x509
 
-from support.bus import start_service, stop_services
+from support.bus import Recorder, start_service, stop_services
 from support.demo import run_demo
 from support.router import ROOT, free_port, wait_for, wait_port
 from tandem.acl import PRINCIPALS, access_control, find_principal
@@ -28,7 +28,7 @@ from tandem.cli import main
 from tandem.compose import compose_document
 from tandem.config import BusConfig, ConfigError
 from tandem.launcher import die_with_parent
-from tandem.messages import TOPICS, Gesture, ImuBatch, JointCommand, JointState, RobotCommand
+from tandem.messages import TOPICS, Gesture, ImuBatch, JointCommand, RobotCommand
 from tandem.security import Secrets, SecureCell, secure_cell
 
 NAMES = [principal.name for principal in PRINCIPALS]
@@ -347,24 +347,22 @@ def test_tls_is_required_and_verified(secure: SecureRouter, tmp_path: Path) -> N
 
 
 def test_only_the_controller_moves_the_robot(secure: SecureRouter, sim: object) -> None:
-    states: list[JointState] = []
     with open_bus(secure.config("recorder")) as probe:
-        probe.subscribe(TOPICS.joint_state, lambda state, key: states.append(state))
-        assert wait_for(lambda: states, 10.0)
-        index = states[-1].names.index("left_s0")
+        states = Recorder(probe, TOPICS.joint_state)
+        assert wait_for(states.heard_all, 10.0)
+        index = states.latest(TOPICS.joint_state).names.index("left_s0")
         moved = {}
         for name in ("har", "planner", "sim", "controller"):
             with open_bus(secure.config(name)) as bus:
                 publisher = bus.publisher(TOPICS.joint_command)
                 time.sleep(0.2)  # time to learn of the sim's subscription, if allowed
-                start = states[-1].positions[index]
+                start = states.latest(TOPICS.joint_state).positions[index]
                 for _ in range(30):
-                    publisher.put(
-                        JointCommand(stamp=states[-1].stamp, names=("left_s0",), velocities=(0.5,))
-                    )
+                    stamp = states.latest(TOPICS.joint_state).stamp
+                    publisher.put(JointCommand(stamp=stamp, names=("left_s0",), velocities=(0.5,)))
                     time.sleep(0.01)
                 time.sleep(0.3)
-                moved[name] = states[-1].positions[index] - start
+                moved[name] = states.latest(TOPICS.joint_state).positions[index] - start
     assert moved["har"] == moved["planner"] == moved["sim"] == 0.0, moved
     assert moved["controller"] > 0.01, moved  # the positive control: the same put, allowed
 
