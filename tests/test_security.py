@@ -18,6 +18,7 @@ import pytest
 import yaml
 from cryptography import x509
 
+from support.bus import Recorder, start_service, stop_services
 from support.demo import run_demo
 from support.router import ROOT, free_port, wait_for, wait_port
 from tandem.acl import PRINCIPALS, access_control, find_principal
@@ -27,7 +28,7 @@ from tandem.cli import main
 from tandem.compose import compose_document
 from tandem.config import BusConfig, ConfigError
 from tandem.launcher import die_with_parent
-from tandem.messages import TOPICS, Gesture, ImuBatch, JointCommand, JointState, RobotCommand
+from tandem.messages import TOPICS, Gesture, ImuBatch, JointCommand, RobotCommand
 from tandem.security import Secrets, SecureCell, secure_cell
 
 NAMES = [principal.name for principal in PRINCIPALS]
@@ -62,21 +63,20 @@ class SecureRouter:
         base = BusConfig(connect=(endpoint,), listen=(endpoint,), prefix=f"secure{os.getpid()}")
         self.cell: SecureCell = secure_cell(base, secrets.directory, mtls)
         self.endpoint = self.cell.connect[0]
-        self.process = self.spawn("router", "-m", "tandem", "router")
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "tandem", "router"],
+            env=self.env("router"),
+            stdin=subprocess.DEVNULL,
+            preexec_fn=die_with_parent,
+        )
         wait_port(self.port)
 
     def config(self, name: str) -> BusConfig:
         return self.cell.config(name)
 
-    def spawn(self, name: str, *arguments: str) -> subprocess.Popen[bytes]:
-        """``python ARGUMENTS`` with the environment of ``name`` (router or principal)."""
-        environment = dict(os.environ, PYTHONUNBUFFERED="1") | self.cell.environment(name)
-        return subprocess.Popen(
-            [sys.executable, *arguments],
-            env=environment,
-            stdin=subprocess.DEVNULL,
-            preexec_fn=die_with_parent,
-        )
+    def env(self, name: str) -> dict[str, str]:
+        """The environment of ``name`` (router or principal) in this cell."""
+        return dict(os.environ, PYTHONUNBUFFERED="1") | self.cell.environment(name)
 
     def stop(self) -> None:
         self.process.terminate()
@@ -100,13 +100,14 @@ def secure(secrets: Secrets) -> Iterator[SecureRouter]:
 
 
 @pytest.fixture(scope="module")
-def sim(secure: SecureRouter) -> Iterator[subprocess.Popen[bytes]]:
-    process = secure.spawn("sim", "-m", "tandem.sim", "--headless", "--backend", "kinematic")
+def sim(secure: SecureRouter) -> Iterator[subprocess.Popen[str]]:
+    process = start_service(
+        secure.env("sim"), ("-m", "tandem.sim", "--headless", "--backend", "kinematic"), quiet=True
+    )
     with Bus("probe", secure.config("observer")) as bus:
         assert wait_for(lambda: "sim" in bus.alive(0.5), 60.0), "the sim did not come up"
     yield process
-    process.terminate()
-    process.wait(timeout=20)
+    stop_services([process], stop_s=20.0)
 
 
 def open_bus(config: BusConfig) -> Bus:
@@ -346,24 +347,22 @@ def test_tls_is_required_and_verified(secure: SecureRouter, tmp_path: Path) -> N
 
 
 def test_only_the_controller_moves_the_robot(secure: SecureRouter, sim: object) -> None:
-    states: list[JointState] = []
     with open_bus(secure.config("recorder")) as probe:
-        probe.subscribe(TOPICS.joint_state, lambda state, key: states.append(state))
-        assert wait_for(lambda: states, 10.0)
-        index = states[-1].names.index("left_s0")
+        states = Recorder(probe, TOPICS.joint_state)
+        assert wait_for(states.heard_all, 10.0)
+        index = states.latest(TOPICS.joint_state).names.index("left_s0")
         moved = {}
         for name in ("har", "planner", "sim", "controller"):
             with open_bus(secure.config(name)) as bus:
                 publisher = bus.publisher(TOPICS.joint_command)
                 time.sleep(0.2)  # time to learn of the sim's subscription, if allowed
-                start = states[-1].positions[index]
+                start = states.latest(TOPICS.joint_state).positions[index]
                 for _ in range(30):
-                    publisher.put(
-                        JointCommand(stamp=states[-1].stamp, names=("left_s0",), velocities=(0.5,))
-                    )
+                    stamp = states.latest(TOPICS.joint_state).stamp
+                    publisher.put(JointCommand(stamp=stamp, names=("left_s0",), velocities=(0.5,)))
                     time.sleep(0.01)
                 time.sleep(0.3)
-                moved[name] = states[-1].positions[index] - start
+                moved[name] = states.latest(TOPICS.joint_state).positions[index] - start
     assert moved["har"] == moved["planner"] == moved["sim"] == 0.0, moved
     assert moved["controller"] > 0.01, moved  # the positive control: the same put, allowed
 
