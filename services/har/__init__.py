@@ -1,8 +1,9 @@
 """Wearable gesture recognition (Bruno et al., ICRA 2013; CASE 2012): per gesture, GMMs over
 (t, gravity) and (t, body acceleration) trained offline, GMR expected curves, and an online
 recogniser that slides a window per model over the stream; optionally a learned decision layer
-over the models' distances and window cues picks the gesture. A library; the Zenoh service is
-built on it."""
+over the models' distances and window cues picks the gesture; a gesture source that follows
+every wearer of a cell and numbers their gestures. A library; the Zenoh service is an adapter
+over the gesture source."""
 
 from .bank import PARTS, WindowBank
 from .cues import CUES, CueSpec, cues, cues_at
@@ -32,6 +33,7 @@ from .preprocess import (
 )
 from .recogniser import BatchResult, Detection, Recogniser
 from .resample import StreamResampler, resample
+from .source import MAX_WEARERS, RECENT_GESTURES, REPLAY_S, GestureSource, Recognition
 from .stacking import DecisionConfig, layer_inputs, train_with_decision, wearer_groups
 from .synthetic import (
     ASSEMBLY_GESTURES,
@@ -55,7 +57,10 @@ __all__ = [
     "CUES",
     "DEFAULT_MODELS",
     "FEATURES",
+    "MAX_WEARERS",
     "PARTS",
+    "RECENT_GESTURES",
+    "REPLAY_S",
     "UNKNOWN",
     "BatchResult",
     "Calibration",
@@ -70,6 +75,7 @@ __all__ = [
     "FilePrediction",
     "FilterSpec",
     "GestureModel",
+    "GestureSource",
     "GravitySplitter",
     "HarError",
     "Idle",
@@ -83,6 +89,7 @@ __all__ = [
     "PickUp",
     "PutDown",
     "Recogniser",
+    "Recognition",
     "Screwing",
     "Span",
     "StreamError",

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import msgpack
 import pytest
+from har_support import batches
 
 from support.bus import running_service, service_status, start_service
 from support.router import Router, wait_for
@@ -14,21 +15,6 @@ from tandem.har import ASSEMBLY_GESTURES, generate_stream
 from tandem.messages import TOPICS, Gesture, ImuBatch
 
 pytestmark = pytest.mark.slow
-
-
-def batches(wearer: str, recording, size: int = 10, first_seq: int = 0) -> list[ImuBatch]:
-    return [
-        ImuBatch(
-            wearer=wearer,
-            rate_hz=50.0,
-            stamps=tuple(float(t) for t in recording.stamps[start : start + size]),
-            acceleration=tuple(
-                tuple(float(v) for v in row) for row in recording.acceleration[start : start + size]
-            ),
-            seq=first_seq + index,
-        )
-        for index, start in enumerate(range(0, len(recording.stamps), size))
-    ]
 
 
 def test_gestures_of_two_wearers_and_bad_batches(router: Router) -> None:
