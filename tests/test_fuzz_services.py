@@ -262,8 +262,8 @@ def test_bad_model_file_is_a_clear_error(tmp_path: Path) -> None:
 )
 def test_backend_refuses_nan_without_the_schema(command: JointCommand, reason: str) -> None:
     """A caller that bypasses the bus (a bridge, a benchmark) cannot hand the backend a NaN."""
+    from tandem.sim import create_backend
     from tandem.sim.errors import JointCommandRejected
-    from tandem.sim.service import create_backend
 
     backend = create_backend("kinematic")
     before = backend.joint_positions()

@@ -19,6 +19,7 @@ from .backend_loop import (
     BackendTurn,
     PublishedStamps,
 )
+from .backends import create_backend
 from .errors import BackendError, HandActionRejected, JointCommandRejected
 from .grasp import (
     GRASP_CLOSURE,
@@ -79,5 +80,6 @@ __all__ = [
     "SceneObject",
     "Table",
     "Transform",
+    "create_backend",
     "load_scene",
 ]

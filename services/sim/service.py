@@ -17,35 +17,15 @@ import time
 from tandem.bus import Bus
 from tandem.messages import TOPICS, BackendDescription, HumanHand, JointCommand
 from tandem.service import Health, Service
+from tandem.services import BACKENDS
 
-from .backend import Backend
 from .backend_loop import BackendLoop
+from .backends import create_backend
 from .pacing import Pacer
-from .scene import DEFAULT_SCENE, load_scene
+from .scene import DEFAULT_SCENE
 from .viewer import Viewer, open_viewer
 
-__all__ = ["BACKEND_NAMES", "SimService", "create_backend"]
-
-BACKEND_NAMES = ("mujoco", "kinematic")
-
-
-def create_backend(name: str, scene_path: str = str(DEFAULT_SCENE)) -> Backend:
-    """The backend ``name`` (``mujoco`` or ``kinematic``) over the scene file ``scene_path``.
-
-    Raises:
-        ValueError: Unknown backend; :class:`~tandem.sim.SceneError` or
-            :class:`~tandem.sim.BackendError` for an unusable scene.
-    """
-    scene = load_scene(scene_path)
-    if name == "kinematic":
-        from .kinematic import KinematicBackend
-
-        return KinematicBackend(scene)
-    if name == "mujoco":
-        from .mujoco_backend import MujocoBackend
-
-        return MujocoBackend(scene)
-    raise ValueError(f"unknown backend {name!r}; known: {', '.join(BACKEND_NAMES)}")
+__all__ = ["SimService"]
 
 
 class SimService(Service):
@@ -65,7 +45,7 @@ class SimService(Service):
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
-        parser.add_argument("--backend", choices=BACKEND_NAMES, default="mujoco")
+        parser.add_argument("--backend", choices=BACKENDS, default="mujoco")
         parser.add_argument("--scene", default=str(DEFAULT_SCENE), help="work cell file (YAML)")
         parser.add_argument("--headless", action="store_true", help="no viewer window")
         pacing = parser.add_mutually_exclusive_group()

@@ -9,7 +9,7 @@ import numpy as np
 from support.bus import FINAL
 from tandem.controller import Arrival, Cell, ControlLoop, ControlStep, DaqpSolver, Report
 from tandem.messages import HumanHand, RobotCommand
-from tandem.sim.service import create_backend
+from tandem.sim import create_backend
 
 PERIOD_S = 0.002
 
