@@ -14,9 +14,9 @@ import zenoh
 
 from support.bus import ECHO, running_service, service_status
 from support.router import Router, wait_for
-from tandem.bus import Bus, BusError
+from tandem.bus import Bus, BusError, NoReply
 from tandem.config import BusConfig
-from tandem.messages import TOPICS, Gesture, Suggestion
+from tandem.messages import TOPICS, Gesture, ServiceStatus, Suggestion
 from tandem.schema import MAX_STRING, MessageError
 
 
@@ -132,6 +132,20 @@ def test_query_times_out_without_answer(router: Router) -> None:
         started = time.monotonic()
         assert bus.query(TOPICS.status, 0.3, service="nobody") == []
         assert time.monotonic() - started < 2.0
+
+
+def test_query_one_gives_the_reply_or_says_why_there_is_none(router: Router, echo) -> None:
+    with Bus("test", router.config) as bus:
+        status = bus.query_one(TOPICS.status, 2.0, service="echo")
+        assert isinstance(status, ServiceStatus) and status.service == "echo"
+        with pytest.raises(NoReply, match=r"/nobody/status: no valid reply within 0.3 s$"):
+            bus.query_one(TOPICS.status, 0.3, service="nobody")
+        # a reply that does not decode as the topic's message is no reply, and says why
+        key = bus.key(TOPICS.status, service="liar")
+        liar = bus.session.declare_queryable(key, lambda query: query.reply(key, b"\x01"))
+        with pytest.raises(NoReply, match=r"/liar/status: no valid reply .*ServiceStatus"):
+            bus.query_one(TOPICS.status, 1.0, service="liar")
+        liar.undeclare()
 
 
 def test_liveliness_is_lost_on_sigkill(router: Router, echo) -> None:

@@ -28,12 +28,12 @@ from typing import Literal, NamedTuple, TypeGuard, get_args
 from tandem.messages import (
     CommandName,
     Gesture,
+    NextAction,
     PlannerState,
     RobotCommand,
     RobotFeedback,
     Suggestion,
 )
-from tandem.messages import NextAction as NextActionMessage
 
 from .errors import JournalError, PlannerError
 from .graph import AgentKind, Task
@@ -387,7 +387,7 @@ class Cooperation:
             mode=snapshot.mode.value,
             remaining_cost=-1.0 if snapshot.remaining_cost is None else snapshot.remaining_cost,
             plan=snapshot.plan,
-            next=tuple(NextActionMessage(*action) for action in snapshot.next),
+            next=tuple(NextAction(*action) for action in snapshot.next),
             hypotheses=snapshot.hypotheses,
             nodes=snapshot.nodes,
             hyperarcs=snapshot.hyperarcs,
