@@ -9,15 +9,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from itertools import pairwise
-from typing import Annotated, Generic, Literal, TypeVar
+from typing import Annotated, Generic, Literal, TypeVar, get_args
 
 from tandem.schema import SCHEMA_VERSION, Bounds, MaxItems, Message, MessageError, field
 
 __all__ = [
+    "FINAL_STATUSES",
     "SCHEMA_VERSION",
     "TOPICS",
     "BackendDescription",
     "BenchProbe",
+    "FeedbackStatus",
+    "FinalStatus",
     "Gesture",
     "HumanHand",
     "ImuBatch",
@@ -194,6 +197,13 @@ class RobotCommand(Message, frozen=True):
     timeout_s: Annotated[float, Bounds(0.0, 3600.0)] | None = None
 
 
+FinalStatus = Literal["succeeded", "failed", "cancelled"]
+"""The statuses that end a robot command."""
+FeedbackStatus = Literal["accepted", "running", "succeeded", "failed", "cancelled"]
+"""Every status of a robot command: on its way, then one of :data:`FinalStatus`."""
+FINAL_STATUSES: tuple[FinalStatus, ...] = get_args(FinalStatus)
+
+
 class RobotFeedback(Message, frozen=True):
     """Progress of a robot command.
 
@@ -205,7 +215,7 @@ class RobotFeedback(Message, frozen=True):
     """
 
     id: str
-    status: Literal["accepted", "running", "succeeded", "failed", "cancelled"]
+    status: FeedbackStatus
     reason: str = ""
     stamp: float = 0.0
 

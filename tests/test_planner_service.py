@@ -14,9 +14,15 @@ from support.bus import Recorder, running_service, service_status, start_service
 from support.fuzz import bad_payloads
 from support.router import Router, wait_for
 from tandem.bus import Bus
-from tandem.messages import TOPICS, Gesture, PlannerState, RobotCommand, RobotFeedback
+from tandem.messages import (
+    TOPICS,
+    FinalStatus,
+    Gesture,
+    PlannerState,
+    RobotCommand,
+    RobotFeedback,
+)
 from tandem.planner import find_task, load_task
-from tandem.planner.journal import FinalStatus
 
 TASK = find_task("screwing")
 GESTURES = {name: meaning.gesture for name, meaning in load_task(TASK).actions.items()}

@@ -4,7 +4,7 @@ control step (:class:`ControlLoop`) and the ``controller`` service that runs it 
 
 from .cascade import Cascade, CascadeResult
 from .cell import GRASP_POINTS, GRIPPER_DOWN, Cell, Grasp, se3_from_pose
-from .commander import Commander, Report, ReportStatus, Snapshot, Tolerances
+from .commander import Commander, Report, Snapshot, Tolerances
 from .daqp_solver import DaqpSolver
 from .dual_arm import DualArmController, DualArmGains
 from .errors import (
@@ -84,7 +84,6 @@ __all__ = [
     "ReachChecker",
     "RelativePoseTask",
     "Report",
-    "ReportStatus",
     "RobotCommandRejected",
     "RobotModel",
     "Snapshot",

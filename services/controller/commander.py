@@ -13,13 +13,13 @@ from __future__ import annotations
 from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from tandem.baxter import ARMS, GRIPPER_FRAMES, GRIPPERS
-from tandem.messages import ObjectPose, RobotCommand
+from tandem.messages import FeedbackStatus, ObjectPose, RobotCommand
 
 from .cell import Cell, se3_from_pose
 from .dual_arm import DualArmController
@@ -32,7 +32,6 @@ __all__ = [
     "OPEN",
     "Commander",
     "Report",
-    "ReportStatus",
     "Snapshot",
     "Tolerances",
 ]
@@ -45,7 +44,6 @@ RETREAT_M = 0.10  # how far a gripper backs off along its approach axis after le
 HISTORY = 4096  # command ids remembered for re-sent commands
 
 
-ReportStatus = Literal["accepted", "running", "succeeded", "failed", "cancelled"]
 """The statuses of :class:`~tandem.messages.RobotFeedback`."""
 
 
@@ -53,7 +51,7 @@ class Report(NamedTuple):
     """Feedback to publish: ``status`` of command ``id``, and why."""
 
     id: str
-    status: ReportStatus
+    status: FeedbackStatus
     reason: str = ""
 
 
@@ -265,7 +263,7 @@ class Commander:
 
     # --- phases ----------------------------------------------------------------------------
 
-    def _advance(self, action: _Action, snapshot: Snapshot) -> tuple[ReportStatus, str] | None:
+    def _advance(self, action: _Action, snapshot: Snapshot) -> tuple[FeedbackStatus, str] | None:
         """Moves ``action`` on; returns (final status, reason) when it is over."""
         kind = action.command.command
         if snapshot.now > action.deadline:
@@ -370,7 +368,7 @@ class Commander:
                 self.controller.release(arm)
         self.controller.hold_object(self._shared_object() is not None)
 
-    def _finish(self, action: _Action, status: ReportStatus, reason: str) -> Report:
+    def _finish(self, action: _Action, status: FeedbackStatus, reason: str) -> Report:
         for arm in action.arms:
             if self.running.get(arm) is action:
                 del self.running[arm]

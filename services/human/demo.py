@@ -32,6 +32,7 @@ from tandem.launcher import (
     tandem_command,
 )
 from tandem.messages import (
+    FINAL_STATUSES,
     TOPICS,
     Gesture,
     PlannerState,
@@ -124,7 +125,7 @@ class Timeline:
         entry["status"] = feedback.status
         if feedback.reason:
             entry["reason"] = feedback.reason
-        if feedback.status in ("succeeded", "failed", "cancelled"):
+        if feedback.status in FINAL_STATUSES:
             reason = f": {feedback.reason}" if feedback.reason else ""
             self.note("robot", f"{entry['command']} {feedback.status}{reason}")
 

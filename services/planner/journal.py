@@ -19,9 +19,9 @@ import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any, Literal
+from typing import IO, Any
 
-from tandem.messages import MessageError, RobotCommand
+from tandem.messages import FINAL_STATUSES, FinalStatus, MessageError, RobotCommand
 
 from .errors import JournalError
 
@@ -41,7 +41,6 @@ __all__ = [
 FORMAT = "tandem-planner-journal"
 VERSION = 1
 
-FinalStatus = Literal["succeeded", "failed", "cancelled"]
 """How a robot command ended (the controller's final feedback statuses)."""
 
 log = logging.getLogger("tandem.planner.journal")
@@ -276,7 +275,7 @@ def _decode(path: Path, number: int, seq: int, kind: str, data: dict[str, Any]) 
         command_id = fields.text("id")
         status = fields.take(
             "status",
-            lambda value: value in ("succeeded", "failed", "cancelled"),
+            lambda value: value in FINAL_STATUSES,
             "succeeded, failed or cancelled",
         )
         reason = fields.text("reason")

@@ -11,18 +11,17 @@ import time
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, TypeVar, get_args
+from typing import Any, TypeVar
 
 from support.router import Router, wait_for
 from tandem.bus import Bus, BusError
 from tandem.config import BusConfig
-from tandem.messages import TOPICS, BackendDescription, ServiceStatus, Topic
-from tandem.planner.journal import FinalStatus
+from tandem.messages import FINAL_STATUSES, TOPICS, BackendDescription, ServiceStatus, Topic
 from tandem.schema import Message
 
 M = TypeVar("M", bound=Message)
 
-FINAL: tuple[str, ...] = get_args(FinalStatus)
+FINAL = FINAL_STATUSES
 """The statuses that end a robot command in the controller's feedback."""
 
 ECHO = str(Path(__file__).with_name("echo_service.py"))
