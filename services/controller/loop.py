@@ -105,7 +105,8 @@ class ControlStep(NamedTuple):
             the stamp of the feedback.
         command: The joint command to send; None when there is no joint state yet, it lacks
             a joint, or the step failed (the backend's deadman then holds the arms).
-        bad_state: Why the joint state could not be used (a joint missing), if so.
+        bad_state: Why the joint state could not be used (a joint missing: the commands that
+            came with it are rejected), if so.
         failure: Why the step failed (the running actions then fail), if it did.
     """
 
@@ -208,6 +209,7 @@ class ControlLoop:
             q = np.array([state.positions[index[joint]] for joint in self.model.joints])
         except KeyError as error:
             missing = f"joint state lacks joint {error.args[0]}"
+            reports += [Report(c.id, "failed", f"rejected: {missing}") for c in commands]
             return ControlStep(reports, state.stamp, None, bad_state=missing)
         if self.stale:
             self.stale = False

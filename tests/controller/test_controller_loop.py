@@ -107,7 +107,7 @@ def test_stamps_that_go_back_are_dropped_while_the_stream_is_fresh() -> None:
     assert stream.newest == Arrival(objects(0.0), restarted)
 
 
-def test_a_state_without_a_joint_commands_nothing(loop: Loop) -> None:
+def test_a_state_without_a_joint_commands_nothing_and_rejects_what_came(loop: Loop) -> None:
     loop.step()
     full = loop.backend.joint_state()
     lacking = JointState(
@@ -117,8 +117,10 @@ def test_a_state_without_a_joint_commands_nothing(loop: Loop) -> None:
         velocities=full.velocities[1:],
     )
     output = loop.control.step(loop.now, Arrival(lacking, loop.now), None, [approach()])
-    assert output.command is None and output.reports == []
-    assert output.bad_state == f"joint state lacks joint {full.names[0]}"
+    missing = f"joint state lacks joint {full.names[0]}"
+    assert output.command is None and output.bad_state == missing
+    assert output.reports == [Report("a", "failed", f"rejected: {missing}")]
+    assert not loop.commander.running
 
 
 def test_a_step_that_raises_fails_the_running_actions(
