@@ -13,11 +13,10 @@ from contextlib import suppress
 
 from tandem.bus import Bus, NoReply
 from tandem.messages import TOPICS, Gesture, ImuBatch, PlannerState
-from tandem.planner import TaskError, find_task, load_task
+from tandem.planner import find_task, load_task
 from tandem.service import Health, Service
 from tandem.services import DEFAULT_TASK
 
-from .errors import HumanError
 from .performer import Performer
 from .sequence import human_agents, parse_sequence, task_gestures
 from .wearable import RATE_HZ, Wearable
@@ -50,10 +49,7 @@ class HumanService(Service):
 
     @classmethod
     def create(cls, bus: Bus, arguments: argparse.Namespace) -> HumanService:
-        try:
-            task = load_task(find_task(arguments.task))
-        except TaskError as error:
-            raise HumanError(str(error)) from None
+        task = load_task(find_task(arguments.task))  # a TaskError stops it: exit code 2
         performer = Performer(
             parse_sequence(arguments.sequence, task_gestures(task)),
             human_agents(task),
