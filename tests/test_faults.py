@@ -20,7 +20,6 @@ import numpy as np
 import pytest
 
 from support.bus import (
-    FINAL,
     Recorder,
     describe,
     health,
@@ -33,7 +32,7 @@ from support.router import Router, free_port, wait_for
 from tandem.bus import Bus
 from tandem.config import BusConfig
 from tandem.launcher import tandem_command
-from tandem.messages import TOPICS, JointState, RobotCommand, RobotFeedback
+from tandem.messages import FINAL_STATUSES, TOPICS, JointState, RobotCommand, RobotFeedback
 from tandem.planner import find_task
 from tandem.sim import DEADMAN_S
 
@@ -100,7 +99,9 @@ def running_command(
 
 def final_report(recorder: Recorder, command_id: str, timeout_s: float = 30.0) -> RobotFeedback:
     result = recorder.wait(
-        TOPICS.robot_feedback, lambda f: f.id == command_id and f.status in FINAL, timeout_s
+        TOPICS.robot_feedback,
+        lambda f: f.id == command_id and f.status in FINAL_STATUSES,
+        timeout_s,
     )
     assert result is not None, (command_id, recorder.messages(TOPICS.robot_feedback)[-10:])
     return result
@@ -409,7 +410,7 @@ def test_every_service_sigkilled_in_turn_during_the_demo(tmp_path: Path) -> None
                 nonlocal step_id
                 poses = {c.id: c.pose for c in watch.messages(TOPICS.robot_command)}
                 feedback = watch.messages(TOPICS.robot_feedback)
-                over = {f.id for f in feedback if f.status in FINAL}
+                over = {f.id for f in feedback if f.status in FINAL_STATUSES}
                 running = [
                     f.id
                     for f in feedback

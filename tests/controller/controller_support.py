@@ -6,9 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from support.bus import FINAL
 from tandem.controller import Arrival, Cell, ControlLoop, ControlStep, DaqpSolver, Report
-from tandem.messages import HumanHand, RobotCommand
+from tandem.messages import FINAL_STATUSES, HumanHand, RobotCommand
 from tandem.sim import create_backend
 
 PERIOD_S = 0.002
@@ -65,7 +64,7 @@ class Loop:
 
     def final(self, command_id: str) -> Report | None:
         for report in self.reports:
-            if report.id == command_id and report.status in FINAL:
+            if report.id == command_id and report.status in FINAL_STATUSES:
                 return report
         return None
 

@@ -11,10 +11,10 @@ from typing import Any, NamedTuple
 import msgpack
 import pytest
 
-from support.bus import FINAL, Recorder, service_status, start_service, stop_services
+from support.bus import Recorder, service_status, start_service, stop_services
 from support.router import Router, wait_for
 from tandem.bus import Bus, Publisher
-from tandem.messages import TOPICS, RobotCommand, RobotFeedback
+from tandem.messages import FINAL_STATUSES, TOPICS, RobotCommand, RobotFeedback
 
 pytestmark = pytest.mark.slow
 
@@ -43,7 +43,9 @@ def final_report(
 ) -> RobotFeedback | None:
     """The report that ended ``command_id``, waiting up to ``timeout_s`` [s] for it."""
     return recorder.wait(
-        TOPICS.robot_feedback, lambda f: f.id == command_id and f.status in FINAL, timeout_s
+        TOPICS.robot_feedback,
+        lambda f: f.id == command_id and f.status in FINAL_STATUSES,
+        timeout_s,
     )
 
 

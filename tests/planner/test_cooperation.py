@@ -5,11 +5,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
-from typing import Literal
 
 import pytest
 
-from tandem.messages import Gesture, RobotCommand, RobotFeedback
+from tandem.messages import FeedbackStatus, Gesture, RobotCommand, RobotFeedback
 from tandem.planner import (
     CancelRecord,
     Cooperation,
@@ -28,7 +27,6 @@ from tandem.planner.journal import VERSION, task_digest
 
 TASK = find_task("screwing")
 GESTURES = {name: meaning.gesture for name, meaning in load_task(TASK).actions.items()}
-Status = Literal["accepted", "running", "succeeded", "failed", "cancelled"]
 FIRST = RobotCommand(id="screwing-1", command="position", arm="left", pose="plate_approach")
 
 
@@ -47,7 +45,7 @@ def gesture(action: str, seq: int, wearer: str = "w") -> Gesture:
 
 
 def finished(
-    command: RobotCommand, status: Status = "succeeded", reason: str = ""
+    command: RobotCommand, status: FeedbackStatus = "succeeded", reason: str = ""
 ) -> RobotFeedback:
     return RobotFeedback(id=command.id, status=status, reason=reason)
 

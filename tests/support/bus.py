@@ -16,12 +16,11 @@ from typing import Any, TypeVar
 from support.router import Router, wait_for
 from tandem.bus import Bus, BusError
 from tandem.config import BusConfig
-from tandem.messages import FINAL_STATUSES, TOPICS, BackendDescription, ServiceStatus, Topic
+from tandem.messages import TOPICS, BackendDescription, ServiceStatus, Topic
 from tandem.schema import Message
 
 M = TypeVar("M", bound=Message)
 
-FINAL = FINAL_STATUSES
 """The statuses that end a robot command in the controller's feedback."""
 
 ECHO = str(Path(__file__).with_name("echo_service.py"))
