@@ -62,6 +62,7 @@ def _up(arguments: argparse.Namespace) -> int:
         secure=arguments.secure,
         secrets=arguments.secrets,
         mtls=arguments.mtls,
+        sim_time=arguments.sim_time,
     )
     try:
         return up(options, BusConfig.from_env(), arguments.duration)
@@ -83,6 +84,8 @@ def _demo(arguments: argparse.Namespace) -> int:
         secure=arguments.secure,
         secrets=arguments.secrets,
         mtls=arguments.mtls,
+        sim_time=arguments.sim_time,
+        person=True,
     )
     timeline = sys.stderr if arguments.json else sys.stdout
     try:
@@ -222,7 +225,15 @@ def _compose(arguments: argparse.Namespace) -> int:
 def _add_backend_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backend", choices=BACKENDS, default="mujoco", help="robot backend")
     parser.add_argument(
-        "--speed", type=float, help="simulation speed relative to real time (default 1)"
+        "--speed",
+        type=float,
+        help="simulation speed relative to real time (default 1; with --sim-time: as fast as"
+        " the services allow)",
+    )
+    parser.add_argument(
+        "--sim-time",
+        action="store_true",
+        help="every service runs on the simulated cell's time (cell/clock), not the wall clock",
     )
 
 

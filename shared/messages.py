@@ -19,6 +19,7 @@ __all__ = [
     "TOPICS",
     "BackendDescription",
     "BenchProbe",
+    "ClockTick",
     "FeedbackStatus",
     "FinalStatus",
     "Gesture",
@@ -455,6 +456,20 @@ class HumanHand(Message, frozen=True):
     action: str = ""
 
 
+# --- backend -> all (simulated time) --------------------------------------------------------
+
+
+class ClockTick(Message, frozen=True):
+    """The simulated cell's time, from the backend (``--sim-time``): every service schedules
+    on it, as ROS nodes do on ``/clock``.
+
+    Attributes:
+        time_s: Backend time [s]; it only increases while the backend runs.
+    """
+
+    time_s: Seconds
+
+
 # --- every service --------------------------------------------------------------------------
 
 
@@ -557,6 +572,7 @@ class TOPICS:
     human_hand = Topic(
         "world/human_hand", HumanHand, "pub", "human", "50 Hz, with the wearable", lossy=True
     )
+    clock = Topic("cell/clock", ClockTick, "pub", "backend", "100 Hz of cell time", lossy=True)
     describe = Topic("backend/describe", BackendDescription, "query", "backend", "on demand")
     status = Topic("{service}/status", ServiceStatus, "query", "every service", "on demand")
     bench = Topic("bench/probe", BenchProbe, "pub", "bench", "as fast as possible")

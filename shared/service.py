@@ -5,6 +5,10 @@ status queryable, and does all its work on one thread: subscriptions only decode
 enqueue on Zenoh's threads, and the service's thread takes messages from the queue in order.
 SIGINT and SIGTERM stop the loop; leaving :func:`run_service` undeclares everything and closes
 the session.
+
+Every service schedules on its :attr:`Service.clock`: the wall clock, or with ``--sim-time``
+the cell's simulated time (:mod:`tandem.clock`), which a service follows from ``cell/clock``
+unless it says otherwise (:attr:`Service.follows_cell_clock`).
 """
 
 from __future__ import annotations
@@ -22,9 +26,10 @@ from collections.abc import Callable, Sequence
 from typing import Any, ClassVar, TypeVar
 
 from tandem.bus import Bus, BusError
+from tandem.clock import Clock, ClockError, SimClock, WallClock
 from tandem.config import BusConfig, ConfigError
 from tandem.errors import CONFIGURATION_EXIT, TandemError
-from tandem.messages import TOPICS, ServiceStatus, Topic
+from tandem.messages import TOPICS, ClockTick, ServiceStatus, Topic
 from tandem.schema import Message
 
 M = TypeVar("M", bound=Message)
@@ -32,20 +37,30 @@ Health = dict[str, str | float | bool | None]
 
 log = logging.getLogger("tandem.service")
 
+CLOCK_WAIT_S = 120.0
+"""How long a service under ``--sim-time`` waits for the backend's first clock tick [s]."""
+
 
 class Service(ABC):
     """Base of every service.
 
     Subclasses set :attr:`name`, declare their subscriptions with :meth:`on` and their
     publishers in :meth:`setup`, and may override :meth:`tick` (called every
-    :attr:`tick_s` seconds on the service thread) and :meth:`health`.
+    :attr:`tick_s` seconds of :attr:`clock` on the service thread) and :meth:`health`.
+
+    Attributes:
+        follows_cell_clock: Under ``--sim-time``, whether :func:`run_service` gives the
+            service a clock that follows ``cell/clock`` (the backend, which publishes it, and
+            a service that takes the time from elsewhere say no).
     """
 
     name: ClassVar[str]
     tick_s: float = 0.1
+    follows_cell_clock: ClassVar[bool] = True
 
-    def __init__(self, bus: Bus) -> None:
+    def __init__(self, bus: Bus, clock: Clock | None = None) -> None:
         self.bus = bus
+        self.clock: Clock = clock if clock is not None else WallClock()
         self.started = time.monotonic()
         self._inbox: queue.SimpleQueue[tuple[Callable[[Any, str], None], Any, str] | None] = (
             queue.SimpleQueue()
@@ -57,9 +72,10 @@ class Service(ABC):
         """Adds the service's own command-line options."""
 
     @classmethod
-    def create(cls, bus: Bus, arguments: argparse.Namespace) -> Service:
-        """Builds the service from its command-line options; raises ValueError or OSError."""
-        return cls(bus)
+    def create(cls, bus: Bus, arguments: argparse.Namespace, clock: Clock) -> Service:
+        """Builds the service from its command-line options, on ``clock``; raises
+        ValueError or OSError."""
+        return cls(bus, clock)
 
     @abstractmethod
     def setup(self) -> None:
@@ -114,18 +130,27 @@ class Service(ABC):
         self.bus.queryable(TOPICS.status, self.status, service=self.name)
         self.bus.declare_alive()
         log.info("%s ready (prefix %s)", self.name, self.bus.config.prefix)
-        next_tick = time.monotonic() + self.tick_s
+        clock = self.clock
+        next_tick = clock.now() + self.tick_s
+        armed = None  # the deadline the clock was asked to wake the loop at
         while not self._stopping.is_set():
+            if armed != next_tick:
+                clock.wake_at(next_tick, self._wake)
+                armed = next_tick
             try:
-                item = self._inbox.get(timeout=max(0.0, next_tick - time.monotonic()))
+                item = self._inbox.get(timeout=clock.timeout(next_tick))
             except queue.Empty:
                 item = None
             if item is not None:
                 handler, message, key = item
                 self._guarded(key, handler, message, key)
-            if time.monotonic() >= next_tick:
-                next_tick = time.monotonic() + self.tick_s
+            if clock.timeout(next_tick) == 0.0:
+                next_tick = clock.now() + self.tick_s
                 self._guarded("tick", self.tick)
+
+    def _wake(self) -> None:
+        """Wakes the service loop (the clock reached its next tick)."""
+        self._inbox.put((_nothing, None, "clock"))
 
     def _guarded(self, key: str, function: Callable[..., None], *arguments: Any) -> None:
         """Runs a handler; an exception is logged and counted, never fatal."""
@@ -134,6 +159,25 @@ class Service(ABC):
         except Exception as error:
             log.exception("%s: handler for %s failed", self.name, key)
             self.bus.counters.error(key, f"handler failed: {type(error).__name__}: {error}")
+
+
+def _nothing(message: object, key: str) -> None:
+    """The handler of a wake-up: the loop looks at its clock."""
+
+
+def follow_cell_clock(bus: Bus) -> SimClock:
+    """A clock that follows the backend's ``cell/clock``; a tick that is not a time (NaN,
+    negative) is counted as an error on its key and changes nothing."""
+    clock = SimClock()
+
+    def advance(tick: ClockTick, key: str) -> None:
+        try:
+            clock.advance(tick.time_s)
+        except ClockError as error:
+            bus.counters.error(key, str(error))
+
+    bus.subscribe(TOPICS.clock, advance)
+    return clock
 
 
 def configure_logging() -> None:
@@ -149,6 +193,11 @@ def service_parser(service_type: type[Service]) -> argparse.ArgumentParser:
     """The command-line parser of ``tandem run <service>``."""
     parser = argparse.ArgumentParser(
         prog=f"tandem run {service_type.name}", description=service_type.__doc__
+    )
+    parser.add_argument(
+        "--sim-time",
+        action="store_true",
+        help="schedule on the simulated cell's time (cell/clock) instead of the wall clock",
     )
     service_type.add_arguments(parser)
     return parser
@@ -169,8 +218,15 @@ def run_service(service_type: type[Service], argv: Sequence[str] | None = None) 
         log.error("%s: %s", service_type.name, error)
         return 1
     with bus:
+        clock: Clock = WallClock()
+        if arguments.sim_time and service_type.follows_cell_clock:
+            clock = follow_cell_clock(bus)
+            log.info("%s: waiting for the cell's clock", service_type.name)
+            if not clock.wait_started(threading.Event(), CLOCK_WAIT_S):
+                log.error("%s: no cell/clock after %.0f s", service_type.name, CLOCK_WAIT_S)
+                return 1
         try:
-            service = service_type.create(bus, arguments)
+            service = service_type.create(bus, arguments, clock)
         except (TandemError, ValueError, OSError) as error:
             log.error("%s: %s", service_type.name, error)
             return CONFIGURATION_EXIT

@@ -13,6 +13,8 @@ if TYPE_CHECKING:
 DEFAULT_TASK = "screwing"
 """The task the planner loads unless told otherwise: a shipped task's name, or a file."""
 DEFAULT_SECRETS = ".tandem/secrets"
+SIM_TIME_STEP_S = 0.01
+"""Under ``--sim-time``: the backend's step and the controller's period [s, cell time]."""
 
 
 @dataclass(frozen=True)
@@ -32,6 +34,11 @@ class LaunchOptions:
         mtls: In a secure cell, services are known by their certificates (mutual TLS).
         scene: The sim's work cell: a shipped scene's name or a scene file (empty: the sim's
             default cell); ``tandem up`` and ``tandem demo`` pass the task's ``scene``.
+        sim_time: Every service schedules on the simulated cell's time (``cell/clock``),
+            which the backend moves in steps of :data:`SIM_TIME_STEP_S`, as fast as the
+            slowest service allows or at ``speed``; the controller's period is the same step.
+        person: A simulated person joins the cell (``tandem demo``): under ``sim_time`` the
+            clock waits for it before it starts.
     """
 
     task: str = DEFAULT_TASK
@@ -43,6 +50,8 @@ class LaunchOptions:
     secrets: str = DEFAULT_SECRETS
     mtls: bool = False
     scene: str = ""
+    sim_time: bool = False
+    person: bool = False
 
 
 @dataclass(frozen=True)
@@ -63,7 +72,8 @@ class ServiceSpec:
 
     def command(self, options: LaunchOptions) -> tuple[str, ...]:
         """The ``tandem`` command line (without the program name)."""
-        return ("run", self.name, *self.arguments(options))
+        clock = ("--sim-time",) if options.sim_time else ()
+        return ("run", self.name, *clock, *self.arguments(options))
 
     def load(self) -> type[Service]:
         """Imports the service class."""
@@ -79,7 +89,15 @@ def _sim_arguments(options: LaunchOptions) -> tuple[str, ...]:
     speed = () if options.speed is None else ("--speed", f"{options.speed:g}")
     scene = ("--scene", options.scene) if options.scene else ()
     headless = ("--headless",) if options.headless else ()
-    return ("--backend", options.backend, *scene, *speed, *headless)
+    clock: tuple[str, ...] = ()
+    if options.sim_time:
+        awaited = "controller,human" if options.person else "controller"
+        clock = ("--step", f"{SIM_TIME_STEP_S:g}", "--await", awaited)
+    return ("--backend", options.backend, *scene, *speed, *headless, *clock)
+
+
+def _controller_arguments(options: LaunchOptions) -> tuple[str, ...]:
+    return ("--period", f"{SIM_TIME_STEP_S:g}") if options.sim_time else ()
 
 
 BACKENDS = ("mujoco", "kinematic")
@@ -101,7 +119,7 @@ SERVICES: tuple[ServiceSpec, ...] = (
         "controller",
         "task-priority controller of Baxter's two arms",
         "tandem.controller.service:ControllerService",
-        lambda options: (),
+        _controller_arguments,
     ),
     ServiceSpec(
         "planner",

@@ -33,14 +33,24 @@ from tandem.security import Secrets, SecureCell, secure_cell
 
 NAMES = [principal.name for principal in PRINCIPALS]
 
+CELL_CLOCK = ("shared/service.py", "follow_cell_clock")
+"""Where a service under ``--sim-time`` subscribes to the cell's clock."""
 SOURCES: dict[str, list[tuple[str, str | None]]] = {
     "sim": [("services/sim/service.py", None)],
-    "har": [("services/har/service.py", None), ("shared/inject.py", "inject_gesture")],
+    "har": [
+        ("services/har/service.py", None),
+        ("shared/inject.py", "inject_gesture"),
+        CELL_CLOCK,
+    ],
     "controller": [("services/controller/service.py", None)],
-    "planner": [("services/planner/service.py", None)],
-    "human": [("services/human/service.py", None), ("shared/inject.py", "inject_imu")],
-    "recorder": [("services/sim/recorder.py", None)],
-    "observer": [("services/human/demo.py", None), ("shared/status.py", None)],
+    "planner": [("services/planner/service.py", None), CELL_CLOCK],
+    "human": [
+        ("services/human/service.py", None),
+        ("shared/inject.py", "inject_imu"),
+        CELL_CLOCK,
+    ],
+    "recorder": [("services/sim/recorder.py", None), CELL_CLOCK],
+    "observer": [("services/human/demo.py", None), ("shared/status.py", None), CELL_CLOCK],
 }
 """Where each principal's bus calls are: a file, or one function of it."""
 

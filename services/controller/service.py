@@ -7,6 +7,11 @@ A control thread waits for the backend's description, then wakes every ``--perio
 absolute schedule, runs one :class:`~tandem.controller.loop.ControlLoop` step on what was
 stored, and publishes the feedback and the joint command it returns. The staleness rules
 are the loop's (docs/controller.md).
+
+Its clock is the wall clock, or with ``--sim-time`` the backend's time as the joint states'
+stamps carry it (a :class:`~tandem.clock.SimClock` advanced by each joint state before it is
+stored): a control step then runs on the state of its own time, and the backend, which waits
+for the command computed from each state, steps in lockstep with it.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ import threading
 import time
 
 from tandem.bus import Bus, NoReply
+from tandem.clock import Clock, ClockError, SimClock
 from tandem.messages import (
     TOPICS,
     BackendDescription,
@@ -58,6 +64,7 @@ class ControllerService(Service):
 
     name = "controller"
     tick_s = 0.5
+    follows_cell_clock = False  # under --sim-time, the joint states' stamps are its clock
 
     def __init__(
         self,
@@ -65,8 +72,9 @@ class ControllerService(Service):
         solver: str = "daqp",
         period_s: float = 0.002,
         require_person: bool = False,
+        clock: Clock | None = None,
     ) -> None:
-        super().__init__(bus)
+        super().__init__(bus, clock)
         if solver not in SOLVERS:
             raise ControllerError(f"--solver {solver!r}: expected one of {', '.join(SOLVERS)}")
         if not 0.0005 <= period_s <= 0.02:
@@ -100,27 +108,25 @@ class ControllerService(Service):
         )
 
     @classmethod
-    def create(cls, bus: Bus, arguments: argparse.Namespace) -> ControllerService:
-        return cls(bus, arguments.solver, arguments.period, arguments.require_person)
+    def create(cls, bus: Bus, arguments: argparse.Namespace, clock: Clock) -> ControllerService:
+        if arguments.sim_time:
+            clock = SimClock()
+        return cls(bus, arguments.solver, arguments.period, arguments.require_person, clock)
 
     # --- bus ------------------------------------------------------------------------------
 
     def setup(self) -> None:
         self.command_publisher = self.bus.publisher(TOPICS.joint_command)
         self.feedback_publisher = self.bus.publisher(TOPICS.robot_feedback)
-        self.bus.subscribe(
-            TOPICS.joint_state,
-            lambda state, key: self._count(key, self.joint_states.offer(state, time.monotonic())),
-        )
+        clock = self.clock
+        self.bus.subscribe(TOPICS.joint_state, self._on_joint_state)
         self.bus.subscribe(
             TOPICS.world_objects,
-            lambda objects, key: self._count(
-                key, self.world_objects.offer(objects, time.monotonic())
-            ),
+            lambda objects, key: self._count(key, self.world_objects.offer(objects, clock.now())),
         )
         self.bus.subscribe(
             TOPICS.human_hand,
-            lambda hand, key: self._count(key, self.human_hands.offer(hand, time.monotonic())),
+            lambda hand, key: self._count(key, self.human_hands.offer(hand, clock.now())),
         )
         self.bus.subscribe(TOPICS.robot_command, lambda command, key: self._commands.put(command))
         self._thread.start()
@@ -136,6 +142,16 @@ class ControllerService(Service):
     def stop(self) -> None:
         self._halt.set()
         super().stop()
+
+    def _on_joint_state(self, state: JointState, key: str) -> None:
+        """Stores the newest joint state; under ``--sim-time`` its stamp is the time first."""
+        if isinstance(self.clock, SimClock):
+            try:
+                self.clock.advance(state.stamp)
+            except ClockError as error:
+                self._count(key, str(error))
+                return
+        self._count(key, self.joint_states.offer(state, self.clock.now()))
 
     def _count(self, key: str, dropped: str | None) -> None:
         """Counts a message of ``key`` that was dropped, and why."""
@@ -163,7 +179,7 @@ class ControllerService(Service):
             "overruns": float(self.overruns),
             "qp_failures": float(stats.qp_failures),
             "running": ",".join(loop.running() if loop is not None else []),
-            "hand_age_s": None if hand is None else round(time.monotonic() - hand.arrived, 3),
+            "hand_age_s": None if hand is None else round(self.clock.now() - hand.arrived, 3),
             "protective_stop": loop.controller.halted if loop is not None else "",
             "protective_stops": float(stats.protective_stops),
             "separation_m": loop.separation() if loop is not None else None,
@@ -187,23 +203,27 @@ class ControllerService(Service):
         log.info(
             "controlling %s with %s at %.0f Hz", cell.backend, self.solver_name, 1 / self.period_s
         )
-        next_wake = time.monotonic()
-        window_start, window_steps = next_wake, 0
+        clock = self.clock
+        if isinstance(clock, SimClock) and not clock.wait_started(self._halt):
+            return
+        next_wake = clock.now() - self.period_s  # the first step at once
+        window_start, window_steps = clock.now(), 0
         while not self._halt.is_set():
             next_wake += self.period_s
-            delay = next_wake - time.monotonic()
-            if delay > 0:
-                self._halt.wait(delay)
-            else:
-                self.overruns += 1
-                next_wake = time.monotonic()  # do not try to catch up in a burst
+            if clock.timeout(next_wake) != 0.0:
+                if not clock.sleep_until(next_wake, self._halt):
+                    break
+            else:  # do not try to catch up in a burst
+                if not clock.simulated:  # a simulated clock may step over a period
+                    self.overruns += 1
+                next_wake = clock.now()
             started = time.perf_counter()
             self._publish(self._step(loop))
             self._step_us.append((time.perf_counter() - started) * 1e6)
             if len(self._step_us) > 2000:
                 del self._step_us[:1000]
             window_steps += 1
-            now = time.monotonic()
+            now = clock.now()
             if now - window_start >= 1.0:
                 self._rate_hz = window_steps / (now - window_start)
                 window_start, window_steps = now, 0
@@ -222,7 +242,7 @@ class ControllerService(Service):
         return None
 
     def _step(self, loop: ControlLoop) -> ControlStep:
-        now = time.monotonic()
+        now = self.clock.now()
         commands = []
         while not self._commands.empty():
             commands.append(self._commands.get_nowait())

@@ -1,7 +1,7 @@
 """``tandem run har``: wearable accelerations in, gesture events out.
 
 An adapter: every wearable's batches (``wearable/*/imu``) and the liveliness of the other
-processes go to one :class:`~.source.GestureSource`, with the monotonic time; the gestures
+processes go to one :class:`~.source.GestureSource`, with the cell's time; the gestures
 it returns are published on ``har/gesture``, and the rejection it returns is counted as an
 error on the batch's key. The rules (wearers, rejections, numbering, gestures sent again to
 a planner that appears) are described there. Malformed payloads (wrong shapes, NaN) are
@@ -15,6 +15,7 @@ import logging
 import time
 
 from tandem.bus import Bus
+from tandem.clock import Clock
 from tandem.messages import TOPICS, Gesture, ImuBatch
 from tandem.service import Health, Service
 
@@ -38,8 +39,14 @@ class HarService(Service):
 
     name = "har"
 
-    def __init__(self, bus: Bus, gesture_source: GestureSource, model_file: str) -> None:
-        super().__init__(bus)
+    def __init__(
+        self,
+        bus: Bus,
+        gesture_source: GestureSource,
+        model_file: str,
+        clock: Clock | None = None,
+    ) -> None:
+        super().__init__(bus, clock)
         self.gesture_source = gesture_source
         self.model_file = model_file
 
@@ -53,12 +60,12 @@ class HarService(Service):
         )
 
     @classmethod
-    def create(cls, bus: Bus, arguments: argparse.Namespace) -> HarService:
+    def create(cls, bus: Bus, arguments: argparse.Namespace, clock: Clock) -> HarService:
         models = load_models(arguments.models)
         # microseconds since the epoch: a restarted service's gestures follow its predecessor's
         gesture_source = GestureSource(models, arguments.hold, first_seq=time.time_ns() // 1000)
         log.info("models %s from %s", ", ".join(models.labels), arguments.models)
-        return cls(bus, gesture_source, str(arguments.models))
+        return cls(bus, gesture_source, str(arguments.models), clock)
 
     def setup(self) -> None:
         self.publisher = self.bus.publisher(TOPICS.gesture)
@@ -66,11 +73,11 @@ class HarService(Service):
         self.on_liveliness(self.on_alive)
 
     def on_alive(self, alive: bool, name: str) -> None:
-        self._publish(self.gesture_source.on_alive(name, alive, time.monotonic()))
+        self._publish(self.gesture_source.on_alive(name, alive, self.clock.now()))
 
     def on_imu(self, batch: ImuBatch, key: str) -> None:
         wearer = self.bus.relative(key).split("/")[1]
-        gestures, rejection = self.gesture_source.on_batch(batch, wearer, time.monotonic())
+        gestures, rejection = self.gesture_source.on_batch(batch, wearer, self.clock.now())
         if rejection is not None:
             self.bus.counters.error(key, rejection)
         self._publish(gestures)

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from tandem.bus import Bus, BusError, NoReply
+from tandem.clock import Clock, WallClock
 from tandem.config import BusConfig
 from tandem.launcher import (
     LaunchError,
@@ -42,6 +43,7 @@ from tandem.messages import (
 )
 from tandem.planner import Event, Planner, TaskError, find_task, load_task
 from tandem.security import SecureCell
+from tandem.service import follow_cell_clock
 from tandem.services import HUMAN, RECORDER, SERVICES, LaunchOptions
 
 from .errors import HumanError
@@ -60,8 +62,10 @@ class DemoError(HumanError, RuntimeError):
 
 @dataclass
 class Timeline:
-    """What the demo saw, in order, with the time since it started [s]."""
+    """What the demo saw, in order, with the time since it started [s, ``clock``]: the wall
+    clock's, or under ``--sim-time`` the cell's (from 0)."""
 
+    clock: Clock = field(default_factory=WallClock)
     started: float = field(default_factory=time.monotonic)
     lines: list[str] = field(default_factory=list)
     modes: list[str] = field(default_factory=list)
@@ -75,6 +79,7 @@ class Timeline:
     objects: dict[str, list[float]] = field(default_factory=dict)
     last_progress: float = field(default_factory=time.monotonic)
     _last_gesture_at: float | None = None
+    _run_start: tuple[float, float] | None = None  # (wall [s], clock [s])
     _lock: threading.Lock = field(default_factory=threading.Lock)
     output: TextIO | None = None
 
@@ -82,7 +87,7 @@ class Timeline:
         state = self.last_state
         mode = state.mode if state else "-"
         cost = f"{state.remaining_cost:g}" if state else "-"
-        line = f"{time.monotonic() - self.started:7.2f} s  {who:<10} {what:<44} {mode:<9} {cost}"
+        line = f"{self.clock.now() - self.started:7.2f} s  {who:<10} {what:<44} {mode:<9} {cost}"
         with self._lock:
             self.lines.append(line)
             self.last_progress = time.monotonic()
@@ -135,8 +140,22 @@ class Timeline:
             reason = f": {feedback.reason}" if feedback.reason else ""
             self.note("robot", f"{entry['command']} {feedback.status}{reason}")
 
+    def mark_run_start(self) -> None:
+        """The person is about to start: the realtime factor counts from here."""
+        self._run_start = (time.monotonic(), self.clock.now())
+
     def summary(self, solved: bool, wall_s: float) -> dict[str, Any]:
+        """What the run did; ``wall_s`` [s] is how long it took (with starting the cell),
+        and under ``--sim-time`` ``cell_s`` the cell's time at the end and
+        ``realtime_factor`` the cell's seconds per wall second from the person's start."""
         latencies = self.gesture_to_command_ms
+        cell_s = realtime_factor = None
+        if self.clock.simulated:
+            cell_s = self.clock.now() - self.started
+            if self._run_start is not None:
+                wall_start, cell_start = self._run_start
+                run_wall_s = time.monotonic() - wall_start
+                realtime_factor = (self.clock.now() - cell_start) / run_wall_s
         return {
             "solved": solved,
             "plan_executed": list(self.plan_executed),
@@ -145,6 +164,8 @@ class Timeline:
             "human_actions": list(self.human_actions),
             "uncertain_gestures": list(self.uncertain_gestures),
             "wall_s": wall_s,
+            "cell_s": cell_s,
+            "realtime_factor": realtime_factor,
             "makespan_s": self.last_state.elapsed_s if solved and self.last_state else None,
             "gesture_to_command_ms_median": statistics.median(latencies) if latencies else None,
             "object_positions": dict(self.objects),
@@ -203,6 +224,8 @@ def run_demo(
     failure = ""
     with _cell(options, config, log_path, output, cell) as supervisor, Bus("demo", client) as bus:
         try:
+            if options.sim_time:
+                timeline.clock, timeline.started = follow_cell_clock(bus), 0.0
             _await_services(bus, supervisor)
             bus.subscribe(TOPICS.gesture, timeline.on_gesture)
             bus.subscribe(TOPICS.planner_state, timeline.on_state)
@@ -222,6 +245,7 @@ def run_demo(
             print(f"person: {profile.name} ({held} HAR's training)", file=output, flush=True)
             print(f"human sequence: {sequence or '(none)'}", file=output, flush=True)
             print(f"{'time':>9}  {'who':<10} {'what':<44} {'mode':<9} remaining cost", file=output)
+            timeline.mark_run_start()
             human = subprocess.Popen(
                 [
                     *tandem_command(*HUMAN.command(options)),

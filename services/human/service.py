@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import argparse
 import logging
-import time
 from contextlib import suppress
 
 from tandem.bus import Bus, NoReply
+from tandem.clock import Clock
 from tandem.messages import (
     TOPICS,
     BackendDescription,
@@ -52,9 +52,14 @@ class HumanService(Service):
     tick_s = 0.01
 
     def __init__(
-        self, bus: Bus, performer: Performer, wearer: str, min_confidence: float = 0.0
+        self,
+        bus: Bus,
+        performer: Performer,
+        wearer: str,
+        min_confidence: float = 0.0,
+        clock: Clock | None = None,
     ) -> None:
-        super().__init__(bus)
+        super().__init__(bus, clock)
         self.performer = performer
         self.min_confidence = min_confidence
         self.view = performer.actor.view
@@ -78,13 +83,15 @@ class HumanService(Service):
         parser.add_argument("--seed", type=int, default=0, help="seed of this run's variation")
 
     @classmethod
-    def create(cls, bus: Bus, arguments: argparse.Namespace) -> HumanService:
+    def create(cls, bus: Bus, arguments: argparse.Namespace, clock: Clock) -> HumanService:
         task = load_task(find_task(arguments.task))  # a TaskError stops it: exit code 2
         motions = load_motions(find_motions(task), task)  # so does a MotionFileError
         person = draw_person(arguments.person)
-        now = time.monotonic()
+        now = clock.now()
         actor = Actor(person, CellView(), arguments.seed, now)
-        wearable = Wearable(actor, WristImu(person.sensor, arguments.seed), now)
+        # in a simulated cell the wearable's stamps are the cell's time
+        started = 0.0 if clock.simulated else now
+        wearable = Wearable(actor, WristImu(person.sensor, arguments.seed), started, now)
         performer = Performer(
             parse_sequence(arguments.sequence, task_gestures(task), task_hyperarcs(task)),
             human_agents(task),
@@ -92,7 +99,7 @@ class HumanService(Service):
             actor,
             wearable,
         )
-        return cls(bus, performer, arguments.wearer, task.settings.min_confidence)
+        return cls(bus, performer, arguments.wearer, task.settings.min_confidence, clock)
 
     def setup(self) -> None:
         self.imu = self.bus.publisher(TOPICS.imu, wearer=self.wearer)
@@ -106,6 +113,9 @@ class HumanService(Service):
             self.on_description(self.bus.query_one(TOPICS.describe, DESCRIBE_QUERY_S))
         except NoReply:
             log.warning("no backend described the cell: the person knows no seats")
+        now = self.clock.now()  # the person is in the cell from the start
+        self.performer.actor.step(now)
+        self.hand.put(self.performer.wearable.hand(now))
 
     def on_state(self, state: PlannerState, key: str) -> None:
         self.performer.on_state(state)
@@ -142,7 +152,7 @@ class HumanService(Service):
         return dict(self.performer.progress())
 
     def tick(self) -> None:
-        for batch in self.performer.step(time.monotonic()):
+        for batch in self.performer.step(self.clock.now()):
             for hand in batch.hands:
                 self.hand.put(hand)
             self.imu.put(

@@ -48,14 +48,20 @@ class Wearable:
     Args:
         actor: The person's body.
         imu: Their wrist sensor.
-        started: Monotonic time at which the wearable clock is 0 [s].
+        started: The time [s] at which the wearable clock is 0.
+        now: The time [s] it begins at (default ``started``): its first sample is the first
+            of the wearable clock at or after it. In a simulated cell the wearable clock is
+            the cell's (``started`` 0), so that its stamps are the cell's time.
     """
 
-    def __init__(self, actor: Actor, imu: WristImu, started: float) -> None:
+    def __init__(
+        self, actor: Actor, imu: WristImu, started: float, now: float | None = None
+    ) -> None:
         self.actor = actor
         self.imu = imu
         self.started = started
-        self.count = 0  # samples released
+        begin = started if now is None else now
+        self.count = max(0, int(np.ceil((begin - started) * RATE_HZ)))  # samples before
 
     def due(self, now: float) -> list[Batch]:
         """The batches (of up to :data:`BATCH_SAMPLES`) whose last sample's time has come."""
@@ -69,20 +75,28 @@ class Wearable:
 
     def _batch(self, first: int, count: int) -> Batch:
         stamps = (first + np.arange(count)) / RATE_HZ
-        times = self.started + stamps
-        acceleration = self.imu.measure(self.actor, times)
-        samples = self.actor.sample(times)
+        acceleration = self.imu.measure(self.actor, self.started + stamps)
+        hands = self._hands(stamps)
         self.count += count
+        return Batch(stamps, acceleration, hands)
+
+    def hand(self, now: float) -> HumanHand:
+        """The hand at ``now`` [s] (the motion there must be planned: ``actor.step(now)``)."""
+        return self._hands(np.array([now - self.started]))[0]
+
+    def _hands(self, stamps: np.ndarray) -> list[HumanHand]:
+        """The hand at each of ``stamps`` [s, wearable clock]."""
+        samples = self.actor.sample(self.started + stamps)
         body = self.actor.body
         quaternions = Rotation.from_matrix(samples.arm.rotation).as_quat()  # x, y, z, w
         hands = []
-        for index in range(count):
+        for index, stamp in enumerate(stamps.tolist()):
             w = samples.arm.wrist[index]
             q = quaternions[index]
             e = samples.arm.elbow[index]
             hands.append(
                 HumanHand(
-                    stamp=float(stamps[index]),
+                    stamp=float(stamp),
                     person=self.actor.person.name,
                     wrist=(
                         float(w[0]),
@@ -102,4 +116,4 @@ class Wearable:
                     action=samples.action[index],
                 )
             )
-        return Batch(stamps, acceleration, hands)
+        return hands

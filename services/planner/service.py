@@ -1,7 +1,7 @@
 """``tandem run planner``: the cooperation planner on the bus.
 
 An adapter: gestures from HAR, feedback from the controller, liveliness of the robot's
-services and the tick go to one :class:`~.cooperation.Cooperation`, with the monotonic time;
+services and the tick go to one :class:`~.cooperation.Cooperation`, with the cell's time;
 what it returns (robot commands, then the state and the suggestion) is published. The logic,
 faults included, is described there. Each robot agent whose name can be a key chunk gets an
 operator's query, ``planner/unblock/<agent>``, that lifts its blocks on the service thread.
@@ -18,6 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from tandem.bus import Bus
+from tandem.clock import Clock
 from tandem.messages import TOPICS, Gesture, PlannerState, RobotFeedback
 from tandem.service import Health, Service
 from tandem.services import DEFAULT_TASK
@@ -36,8 +37,8 @@ class PlannerService(Service):
 
     name = "planner"
 
-    def __init__(self, bus: Bus, cooperation: Cooperation) -> None:
-        super().__init__(bus)
+    def __init__(self, bus: Bus, cooperation: Cooperation, clock: Clock | None = None) -> None:
+        super().__init__(bus, clock)
         self.cooperation = cooperation
 
     @classmethod
@@ -55,7 +56,7 @@ class PlannerService(Service):
         )
 
     @classmethod
-    def create(cls, bus: Bus, arguments: argparse.Namespace) -> PlannerService:
+    def create(cls, bus: Bus, arguments: argparse.Namespace, clock: Clock) -> PlannerService:
         path = find_task(arguments.task)
         task = load_task(path)
         journal_path = Path(
@@ -78,7 +79,7 @@ class PlannerService(Service):
         # collector's passes, which over a large graph took ~100 ms in the middle of an event
         gc.collect()
         gc.freeze()
-        return cls(bus, cooperation)
+        return cls(bus, cooperation, clock)
 
     def setup(self) -> None:
         self.state_publisher = self.bus.publisher(TOPICS.planner_state)
@@ -93,7 +94,7 @@ class PlannerService(Service):
         self.on(TOPICS.gesture, self.on_gesture)
         self.on(TOPICS.robot_feedback, self.on_feedback)
         self.on_liveliness(self.on_alive)
-        self._publish(self.cooperation.begin(time.monotonic()))
+        self._publish(self.cooperation.begin(self.clock.now()))
 
     def _unblock_answer(self, agent: str) -> Callable[[], PlannerState]:
         """The answer to ``planner/unblock/<agent>``: it queues the request for the service
@@ -106,19 +107,19 @@ class PlannerService(Service):
         return answer
 
     def on_unblock(self, agent: str, key: str) -> None:
-        self._publish(self.cooperation.on_unblock(agent, time.monotonic()))
+        self._publish(self.cooperation.on_unblock(agent, self.clock.now()))
 
     def tick(self) -> None:
-        self._publish(self.cooperation.tick(time.monotonic()))
+        self._publish(self.cooperation.tick(self.clock.now()))
 
     def on_alive(self, alive: bool, name: str) -> None:
-        self._publish(self.cooperation.on_alive(name, alive, time.monotonic()))
+        self._publish(self.cooperation.on_alive(name, alive, self.clock.now()))
 
     def on_gesture(self, gesture: Gesture, key: str) -> None:
-        self._publish(self.cooperation.on_gesture(gesture, time.monotonic()))
+        self._publish(self.cooperation.on_gesture(gesture, self.clock.now()))
 
     def on_feedback(self, feedback: RobotFeedback, key: str) -> None:
-        self._publish(self.cooperation.on_feedback(feedback, time.monotonic()))
+        self._publish(self.cooperation.on_feedback(feedback, self.clock.now()))
 
     def health(self) -> Health:
         return dict(self.cooperation.health())

@@ -14,6 +14,7 @@ import logging
 from pathlib import Path
 
 from tandem.bus import Bus
+from tandem.clock import Clock
 from tandem.messages import TOPICS, HumanHand, JointState, WorldObjects
 from tandem.service import Health, Service
 
@@ -30,8 +31,10 @@ class RecorderService(Service):
 
     name = "recorder"
 
-    def __init__(self, bus: Bus, mirror: MujocoBackend, output: Path, fps: float) -> None:
-        super().__init__(bus)
+    def __init__(
+        self, bus: Bus, mirror: MujocoBackend, output: Path, fps: float, clock: Clock | None = None
+    ) -> None:
+        super().__init__(bus, clock)
         self.tick_s = 1.0 / fps
         self.mirror = mirror
         self.snapshotter = Snapshotter(mirror, width=480, height=360)
@@ -44,7 +47,9 @@ class RecorderService(Service):
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--out", required=True, help="GIF file to write")
-        parser.add_argument("--fps", type=float, default=4.0, help="frames per second of wall time")
+        parser.add_argument(
+            "--fps", type=float, default=4.0, help="frames per second (of the cell's time)"
+        )
         parser.add_argument(
             "--scene",
             default=str(DEFAULT_SCENE),
@@ -52,11 +57,11 @@ class RecorderService(Service):
         )
 
     @classmethod
-    def create(cls, bus: Bus, arguments: argparse.Namespace) -> RecorderService:
+    def create(cls, bus: Bus, arguments: argparse.Namespace, clock: Clock) -> RecorderService:
         if not 0.1 <= arguments.fps <= 30.0:
             raise ValueError(f"--fps {arguments.fps}: must be in [0.1, 30]")
         mirror = MujocoBackend(load_scene(arguments.scene))
-        return cls(bus, mirror, Path(arguments.out), arguments.fps)
+        return cls(bus, mirror, Path(arguments.out), arguments.fps, clock)
 
     def setup(self) -> None:
         self.on(TOPICS.joint_state, self.on_state)

@@ -7,6 +7,12 @@ backend time) it turns the loop with the monotonic time and publishes the
 counted as an error on the key; ``backend/describe`` is answered. Stamps are backend time;
 the loop keeps real time by default, ``--speed X`` scales it and ``--fast`` runs as fast as
 it can. The rule on command stamps is the loop's.
+
+With ``--sim-time`` the backend is the cell's clock: it steps ``--step`` at a time, publishes
+``cell/clock`` (:data:`CLOCK_PERIOD_S`), and moves on only when the
+:class:`~.lockstep.Lockstep` allows it (the controller has answered the last state, the
+person has caught up), at most ``--speed`` times real time (default: as fast as the slowest
+service allows). The rule on command stamps then counts cell time.
 """
 
 from __future__ import annotations
@@ -15,17 +21,32 @@ import argparse
 import time
 
 from tandem.bus import Bus
-from tandem.messages import TOPICS, BackendDescription, HumanHand, JointCommand
+from tandem.clock import Clock
+from tandem.messages import (
+    TOPICS,
+    BackendDescription,
+    ClockTick,
+    HumanHand,
+    JointCommand,
+    JointState,
+    WorldObjects,
+)
 from tandem.service import Health, Service
 from tandem.services import BACKENDS
 
 from .backend_loop import BackendLoop
 from .backends import create_backend
+from .lockstep import CONTROLLER, PARTICIPANTS, PERSON, Lockstep
 from .pacing import Pacer
 from .scene import DEFAULT_SCENE
 from .viewer import Viewer, open_viewer
 
-__all__ = ["SimService"]
+__all__ = ["CLOCK_PERIOD_S", "SimService"]
+
+CLOCK_PERIOD_S = 0.01
+"""``cell/clock`` is published this often [s, cell time] (and with every held turn)."""
+HELD_REPUBLISH_S = 0.05
+"""While the clock is held, the joint state and the clock go out again this often [s, wall]."""
 
 
 class SimService(Service):
@@ -33,13 +54,27 @@ class SimService(Service):
 
     name = "sim"
     tick_s = 0.004
+    follows_cell_clock = False
 
-    def __init__(self, bus: Bus, loop: BackendLoop, viewer: bool = False) -> None:
-        super().__init__(bus)
+    def __init__(
+        self,
+        bus: Bus,
+        loop: BackendLoop,
+        viewer: bool = False,
+        lockstep: Lockstep | None = None,
+        speed: float | None = None,
+        clock: Clock | None = None,
+    ) -> None:
+        super().__init__(bus, clock)
         self.loop = loop
         self.viewer = viewer
+        self.lockstep = lockstep
         if loop.pacer.speed is None:
             self.tick_s = 0.0
+        self._speed = speed
+        self._paced_from = (time.monotonic(), loop.backend.time_s)  # (wall [s], cell [s])
+        self._next_clock_s = 0.0
+        self._last_publish_wall = 0.0
         self.description: BackendDescription = loop.backend.describe()
         self._viewer: Viewer | None = None
 
@@ -53,19 +88,44 @@ class SimService(Service):
         )
         parser.add_argument("--headless", action="store_true", help="no viewer window")
         pacing = parser.add_mutually_exclusive_group()
-        pacing.add_argument("--speed", type=float, default=1.0, help="backend s per wall s")
+        pacing.add_argument(
+            "--speed",
+            type=float,
+            default=None,
+            help="backend s per wall s (default 1; with --sim-time: as fast as allowed)",
+        )
         pacing.add_argument("--fast", action="store_true", help="as fast as possible")
+        parser.add_argument(
+            "--step",
+            type=float,
+            default=0.004,
+            help="with --sim-time: backend time per step [s] (default 0.004)",
+        )
+        parser.add_argument(
+            "--await",
+            dest="awaited",
+            default="",
+            help="with --sim-time: hold the clock at 0 until these are heard "
+            f"({','.join(PARTICIPANTS)})",
+        )
 
     @classmethod
-    def create(cls, bus: Bus, arguments: argparse.Namespace) -> SimService:
+    def create(cls, bus: Bus, arguments: argparse.Namespace, clock: Clock) -> SimService:
         backend = create_backend(arguments.backend, arguments.scene)
-        pacer = Pacer(None if arguments.fast else arguments.speed)
+        if arguments.sim_time:
+            awaited = tuple(name for name in arguments.awaited.split(",") if name)
+            lockstep = Lockstep(arguments.step, awaited)
+            loop = BackendLoop(backend, Pacer(None, step_s=arguments.step), time.monotonic())
+            speed = None if arguments.fast else arguments.speed
+            return cls(bus, loop, not arguments.headless, lockstep, speed, clock)
+        pacer = Pacer(None if arguments.fast else (arguments.speed or 1.0))
         loop = BackendLoop(backend, pacer, time.monotonic())
-        return cls(bus, loop, viewer=not arguments.headless)
+        return cls(bus, loop, viewer=not arguments.headless, clock=clock)
 
     def setup(self) -> None:
         self.joint_states = self.bus.publisher(TOPICS.joint_state)
         self.objects = self.bus.publisher(TOPICS.world_objects)
+        self.cell_clock = self.bus.publisher(TOPICS.clock)
         self.on(TOPICS.joint_command, self.on_command)
         self.on(TOPICS.human_hand, self.on_hand)
         self.bus.queryable(TOPICS.describe, lambda: self.description)
@@ -74,22 +134,80 @@ class SimService(Service):
         self.loop.start(time.monotonic())
 
     def on_command(self, command: JointCommand, key: str) -> None:
-        rejection = self.loop.on_command(command, time.monotonic())
+        rejection = self.loop.on_command(command, self._loop_time())
         if rejection is not None:
             self.bus.counters.error(key, rejection)
+        elif self.lockstep is not None:
+            self.lockstep.heard(CONTROLLER, command.stamp, time.monotonic())
+            self._step_cell()
 
     def on_hand(self, action: HumanHand, key: str) -> None:
         rejection = self.loop.on_hand(action)
         if rejection is not None:
             self.bus.counters.error(key, rejection)
+        elif self.lockstep is not None:
+            self.lockstep.heard(PERSON, action.stamp, time.monotonic())
+            self._step_cell()
 
     def tick(self) -> None:
+        if self.lockstep is not None:
+            self._step_cell()
+            return
         turn = self.loop.turn(time.monotonic())
-        self.joint_states.put(turn.joint_state)
-        if turn.objects is not None:
-            self.objects.put(turn.objects)
-        if self._viewer is not None and not self._viewer.sync():
-            self.stop()
+        self._publish_state(turn.joint_state, turn.objects)
+        self._sync_viewer()
 
     def health(self) -> Health:
-        return self.loop.health(time.monotonic())
+        health = self.loop.health(time.monotonic())
+        if self.lockstep is not None:
+            health |= self.lockstep.health()
+        return health
+
+    def _loop_time(self) -> float:
+        """The time the loop's rule on command stamps counts: the cell's under
+        ``--sim-time``, else the wall clock."""
+        return self.loop.backend.time_s if self.lockstep is not None else time.monotonic()
+
+    def _step_cell(self) -> None:
+        """One step of a simulated cell, when the lockstep and the pace allow it; while the
+        clock is held, the state and the clock go out again now and then. It sets when the
+        loop looks again (at once after a step)."""
+        assert self.lockstep is not None
+        backend = self.loop.backend
+        wall = time.monotonic()
+        if self.lockstep.waiting_for(backend.time_s, wall) is not None:
+            self._paced_from = (wall, backend.time_s)  # a hold is not made up for later
+            self.tick_s = HELD_REPUBLISH_S
+            if wall - self._last_publish_wall >= HELD_REPUBLISH_S:
+                self._publish_state(backend.joint_state(), None, clock=True)
+            return
+        if self._speed is not None:  # no faster than --speed
+            since_wall, since_time = self._paced_from
+            due = since_wall + (backend.time_s + self.lockstep.step_s - since_time) / self._speed
+            if wall < due:
+                self.tick_s = due - wall
+                return
+        self.tick_s = 0.0
+        turn = self.loop.turn(backend.time_s)
+        due_clock = backend.time_s >= self._next_clock_s - 1e-9
+        if due_clock:
+            self._next_clock_s = backend.time_s + CLOCK_PERIOD_S
+        self._publish_state(turn.joint_state, turn.objects, clock=due_clock)
+        self._sync_viewer()
+
+    def _publish_state(
+        self, state: JointState, objects: WorldObjects | None, clock: bool = False
+    ) -> None:
+        """Publishes the joint state, the objects when given, and the cell's clock (at the
+        state's stamp) when asked."""
+        self.joint_states.put(state)
+        if objects is not None:
+            self.objects.put(objects)
+        if clock:
+            self.loop.stamps.add(state.stamp, state.stamp)
+            self._last_publish_wall = time.monotonic()
+            self.cell_clock.put(ClockTick(time_s=state.stamp))
+
+    def _sync_viewer(self) -> None:
+        if self._viewer is not None and not self._viewer.sync():
+            self.stop()

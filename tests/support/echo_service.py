@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from tandem.bus import Bus
+from tandem.clock import Clock
 from tandem.messages import TOPICS, Gesture, NextAction, Suggestion
 from tandem.service import Health, Service, run_service
 
@@ -21,8 +22,8 @@ class EchoService(Service):
         parser.add_argument("--started-as", default="first", help="reported in the health")
 
     @classmethod
-    def create(cls, bus: Bus, arguments: argparse.Namespace) -> EchoService:
-        service = cls(bus)
+    def create(cls, bus: Bus, arguments: argparse.Namespace, clock: Clock) -> EchoService:
+        service = cls(bus, clock)
         service.started_as = arguments.started_as
         return service
 
