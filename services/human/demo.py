@@ -53,6 +53,8 @@ from .sequence import parse_sequence, task_gestures, task_hyperarcs
 
 READY_S = 60.0
 STALL_S = 30.0
+"""The demo fails once the person's sequence is over and nothing happened for this long [s,
+the cell's clock]."""
 CAUSED_WITHIN_S = 0.5
 
 
@@ -77,7 +79,7 @@ class Timeline:
     gesture_to_command_ms: list[float] = field(default_factory=list)
     last_state: PlannerState | None = None
     objects: dict[str, list[float]] = field(default_factory=dict)
-    last_progress: float = field(default_factory=time.monotonic)
+    last_progress: float = field(default_factory=time.monotonic)  # [s, clock]
     _last_gesture_at: float | None = None
     _run_start: tuple[float, float] | None = None  # (wall [s], clock [s])
     _lock: threading.Lock = field(default_factory=threading.Lock)
@@ -90,7 +92,7 @@ class Timeline:
         line = f"{self.clock.now() - self.started:7.2f} s  {who:<10} {what:<44} {mode:<9} {cost}"
         with self._lock:
             self.lines.append(line)
-            self.last_progress = time.monotonic()
+            self.last_progress = self.clock.now()
         if self.output is not None:
             print(line, file=self.output, flush=True)
 
@@ -225,7 +227,8 @@ def run_demo(
     with _cell(options, config, log_path, output, cell) as supervisor, Bus("demo", client) as bus:
         try:
             if options.sim_time:
-                timeline.clock, timeline.started = follow_cell_clock(bus), 0.0
+                timeline.clock = follow_cell_clock(bus)
+                timeline.started = timeline.last_progress = 0.0
             _await_services(bus, supervisor)
             bus.subscribe(TOPICS.gesture, timeline.on_gesture)
             bus.subscribe(TOPICS.planner_state, timeline.on_state)
@@ -295,7 +298,7 @@ def _watch(timeline: Timeline, bus: Bus, human: subprocess.Popen[bytes], timeout
         if now >= next_check:
             next_check = now + 1.0
             sequence_over = sequence_over or _human_done(bus)
-        if sequence_over and now - timeline.last_progress > STALL_S:
+        if sequence_over and timeline.clock.now() - timeline.last_progress > STALL_S:
             return (
                 f"the human's sequence is over and nothing happened for {STALL_S:.0f} s; "
                 + _where(state)

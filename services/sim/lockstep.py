@@ -77,7 +77,9 @@ class Lockstep:
         """Participant ``name`` sent something computed at cell time ``stamp`` [s], received
         at wall time ``wall_s`` [s]."""
         participant = self._participants[name]
-        if participant.stamp is not None and stamp > participant.stamp:
+        if not participant.holding:  # back after a silence: its period is learned afresh
+            participant.interval_s = None
+        elif participant.stamp is not None and stamp > participant.stamp:
             interval = stamp - participant.stamp
             if participant.interval_s is None or interval < participant.interval_s:
                 participant.interval_s = interval

@@ -25,11 +25,13 @@ def run_demo(
     timeout_s: float = 400.0,
     cwd: Path | None = None,
     during: Callable[[BusConfig], None] | None = None,
+    sim_time: bool = True,
 ) -> tuple[int, dict, str]:
     """Runs ``tandem demo --headless --json --person PIPELINE_PERSON ARGUMENTS`` with its log in
-    ``tmp_path`` (from the folder ``cwd``, by default this one), and ``during(config)`` in a
-    thread meanwhile, ``config`` the cell's bus; returns the exit code, the JSON summary (empty
-    if none) and the log (stderr and the cell's)."""
+    ``tmp_path`` (from the folder ``cwd``, by default this one), under simulated time unless
+    told (``--sim-time``: the cell runs as fast as its services allow), and ``during(config)``
+    in a thread meanwhile, ``config`` the cell's bus; returns the exit code, the JSON summary
+    (empty if none) and the log (stderr and the cell's)."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     env = dict(
         os.environ,
@@ -49,6 +51,7 @@ def run_demo(
             str(tmp_path / "cell.log"),
             "--person",
             PIPELINE_PERSON,
+            *(("--sim-time",) if sim_time else ()),
             *arguments,
         ],
         env=env,
