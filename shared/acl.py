@@ -111,6 +111,7 @@ PRINCIPALS: tuple[Principal, ...] = (
             TOPICS.robot_command,
             TOPICS.robot_feedback,
             TOPICS.world_objects,
+            TOPICS.human_hand,
             TOPICS.clock,
         ),
         queries=(TOPICS.planner_state_query, TOPICS.status),

@@ -98,6 +98,8 @@ def _demo(arguments: argparse.Namespace) -> int:
             timeline,
             Path(arguments.record) if arguments.record else None,
             person=arguments.person,
+            seed=arguments.seed,
+            fixed_order=arguments.fixed_order,
         )
     except DemoError as error:
         print(f"tandem demo: {error}", file=sys.stderr)
@@ -192,6 +194,24 @@ def _bench_bus(arguments: argparse.Namespace) -> int:
     from tandem.bench.bus import format_report, run_bus_benchmark
 
     report = run_bus_benchmark(arguments.count, arguments.size)
+    print(json.dumps(report, indent=2) if arguments.json else format_report(report))
+    return 0
+
+
+def _bench_cooperation(arguments: argparse.Namespace) -> int:
+    from tandem.har.cli import parse_persons
+    from tandem.human.bench import format_report, run_benchmark
+
+    try:
+        report = run_benchmark(
+            parse_persons(arguments.persons),
+            tuple(task for task in arguments.tasks.split(",") if task),
+            baseline=not arguments.no_baseline,
+            plot=Path(arguments.plot) if arguments.plot else None,
+        )
+    except TandemError as error:
+        print(f"tandem bench cooperation: {error}", file=sys.stderr)
+        return CONFIGURATION_EXIT
     print(json.dumps(report, indent=2) if arguments.json else format_report(report))
     return 0
 
@@ -300,6 +320,13 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         help="the simulated person's id (default: a person held out of HAR's training; "
         "docs/human.md)",
     )
+    demo.add_argument("--seed", type=int, default=0, help="seed of the person's variation")
+    demo.add_argument(
+        "--fixed-order",
+        action="store_true",
+        help="a baseline: the robot follows the cheapest plan found at the start, whatever "
+        "the person does",
+    )
     demo.add_argument("--json", action="store_true", help="print the summary as JSON")
     demo.add_argument("--timeout", type=float, default=600.0, help="give up after [s]")
     demo.add_argument("--log", default="var/demo/cell.log", help="where the services log")
@@ -363,6 +390,17 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     bench_bus.add_argument("--count", type=int, default=100_000, help="throughput messages")
     bench_bus.add_argument("--size", type=int, default=200, help="message size [bytes]")
     bench_bus.set_defaults(handler=_bench_bus)
+    cooperation = bench.add_parser(
+        "cooperation", help="complete cooperations over held-out persons, against a baseline"
+    )
+    cooperation.add_argument("--persons", default="1000-1019", help="held-out person ids, A-B")
+    cooperation.add_argument("--tasks", default="screwing,table", help="comma-separated")
+    cooperation.add_argument(
+        "--no-baseline", action="store_true", help="skip the fixed-order baseline's runs"
+    )
+    cooperation.add_argument("--plot", help="draw the makespans into this PNG")
+    cooperation.add_argument("--json", action="store_true")
+    cooperation.set_defaults(handler=_bench_cooperation)
     for name, (_, summary) in SERVICE_BENCHMARKS.items():
         service_bench = bench.add_parser(name, help=summary)
         service_bench.add_argument("--json", action="store_true")

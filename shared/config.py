@@ -29,6 +29,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import socket
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -247,3 +248,10 @@ def _endpoints(text: str, variable: str) -> tuple[str, ...]:
     if not endpoints:
         raise ConfigError(f"{variable}: no endpoint in {text!r}")
     return endpoints
+
+
+def free_port() -> int:
+    """A TCP port of the loopback interface that is free now (for a cell of its own)."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])

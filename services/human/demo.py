@@ -17,7 +17,7 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -36,16 +36,19 @@ from tandem.messages import (
     FINAL_STATUSES,
     TOPICS,
     Gesture,
+    HumanHand,
     PlannerState,
     RobotCommand,
     RobotFeedback,
     WorldObjects,
 )
-from tandem.planner import Event, Planner, TaskError, find_task, load_task
+from tandem.planner import Event, Planner, PlannerError, find_task, load_task
+from tandem.planner.fixed_order import cut_to_plan
 from tandem.security import SecureCell
 from tandem.service import follow_cell_clock
 from tandem.services import HUMAN, RECORDER, SERVICES, LaunchOptions
 
+from .activity import Activity
 from .errors import HumanError
 from .motionfile import find_motions, load_motions
 from .population import DEMO_PERSON, draw_person
@@ -80,6 +83,7 @@ class Timeline:
     last_state: PlannerState | None = None
     objects: dict[str, list[float]] = field(default_factory=dict)
     last_progress: float = field(default_factory=time.monotonic)  # [s, clock]
+    activity: Activity = field(default_factory=Activity)
     _last_gesture_at: float | None = None
     _run_start: tuple[float, float] | None = None  # (wall [s], clock [s])
     _lock: threading.Lock = field(default_factory=threading.Lock)
@@ -108,6 +112,10 @@ class Timeline:
         if previous is not None and state.seq <= previous.seq:
             return
         self.last_state = state
+        now = self.clock.now()
+        self.activity.mode(state.mode, now)
+        if state.solved:
+            self.activity.solved(now)
         if not self.modes or self.modes[-1] != state.mode:
             self.modes.append(state.mode)
             if len(self.modes) > 1:
@@ -122,7 +130,11 @@ class Timeline:
     def on_objects(self, objects: WorldObjects, key: str) -> None:
         self.objects = {item.name: list(item.position) for item in objects.objects}
 
+    def on_hand(self, hand: HumanHand, key: str) -> None:
+        self.activity.hand(hand.action, self.clock.now())
+
     def on_command(self, command: RobotCommand, key: str) -> None:
+        self.activity.command_sent(command.id, self.clock.now())
         now = time.monotonic()
         if self._last_gesture_at is not None and now - self._last_gesture_at < CAUSED_WITHIN_S:
             self.gesture_to_command_ms.append((now - self._last_gesture_at) * 1000.0)
@@ -139,6 +151,7 @@ class Timeline:
         if feedback.reason:
             entry["reason"] = feedback.reason
         if feedback.status in FINAL_STATUSES:
+            self.activity.command_ended(feedback.id, self.clock.now())
             reason = f": {feedback.reason}" if feedback.reason else ""
             self.note("robot", f"{entry['command']} {feedback.status}{reason}")
 
@@ -171,6 +184,7 @@ class Timeline:
             "makespan_s": self.last_state.elapsed_s if solved and self.last_state else None,
             "gesture_to_command_ms_median": statistics.median(latencies) if latencies else None,
             "object_positions": dict(self.objects),
+            **self.activity.metrics(self.clock.now()),
         }
 
 
@@ -201,18 +215,28 @@ def run_demo(
     output: TextIO,
     record: Path | None = None,
     person: int | None = None,
+    seed: int = 0,
+    fixed_order: bool = False,
 ) -> dict[str, Any]:
     """Runs the demo with the simulated ``person`` (default :data:`DEMO_PERSON`, held out of
-    HAR's training); returns the summary (``solved`` false with ``error`` on failure)."""
+    HAR's training) and the ``seed`` of its variation; returns the summary (``solved`` false
+    with ``error`` on failure). With ``fixed_order`` the planner runs the task cut to its
+    cheapest plan from the start (:func:`~tandem.planner.fixed_order.cut_to_plan`, written
+    beside the log), and the person the whole task."""
     person = DEMO_PERSON if person is None else person
+    person_options = options
     try:
         profile = draw_person(person)
         task_path = find_task(options.task)
+        if fixed_order:
+            cut = log_path.parent / f"{task_path.stem}.fixed-order.yaml"
+            cut_to_plan(task_path, cut)
+            options = replace(options, task=str(cut))
         task = load_task(task_path)
         sequence = sequence if sequence is not None else default_sequence(task_path)
         parse_sequence(sequence, task_gestures(task), task_hyperarcs(task))
         load_motions(find_motions(task), task)
-    except (TaskError, HumanError) as error:
+    except (PlannerError, HumanError) as error:
         raise DemoError(str(error)) from None
     try:
         cell = open_secure_cell(options, config)
@@ -224,6 +248,7 @@ def run_demo(
     human: subprocess.Popen[bytes] | None = None
     recorder: subprocess.Popen[bytes] | None = None
     failure = ""
+    recognition: dict[str, float | None] = {}
     with _cell(options, config, log_path, output, cell) as supervisor, Bus("demo", client) as bus:
         try:
             if options.sim_time:
@@ -235,6 +260,7 @@ def run_demo(
             bus.subscribe(TOPICS.robot_command, timeline.on_command)
             bus.subscribe(TOPICS.robot_feedback, timeline.on_feedback)
             bus.subscribe(TOPICS.world_objects, timeline.on_objects)
+            bus.subscribe(TOPICS.human_hand, timeline.on_hand)
             with suppress(NoReply):  # no state yet: its first published one will do
                 timeline.on_state(bus.query_one(TOPICS.planner_state_query, 2.0), "")
             if record is not None:
@@ -251,8 +277,8 @@ def run_demo(
             timeline.mark_run_start()
             human = subprocess.Popen(
                 [
-                    *tandem_command(*HUMAN.command(options)),
-                    *("--sequence", sequence, "--person", str(person)),
+                    *tandem_command(*HUMAN.command(person_options)),
+                    *("--sequence", sequence, "--person", str(person), "--seed", str(seed)),
                 ],
                 env=_environment(cell, HUMAN.name)
                 | {"TANDEM_LOG": os.environ.get("TANDEM_LOG", "WARNING")},
@@ -260,6 +286,7 @@ def run_demo(
                 preexec_fn=die_with_parent,
             )
             failure = _watch(timeline, bus, human, timeout_s)
+            recognition = _human_recognition(bus)
         finally:
             for process in (human, recorder):
                 if process is not None and process.poll() is None:
@@ -267,6 +294,7 @@ def run_demo(
                     process.wait(timeout=60)
     state = timeline.last_state
     summary = timeline.summary(bool(state and state.solved), time.monotonic() - started)
+    summary |= recognition
     summary["person"] = profile.name
     summary["person_held_out"] = profile.held_out
     if failure:
@@ -304,6 +332,18 @@ def _watch(timeline: Timeline, bus: Bus, human: subprocess.Popen[bytes], timeout
                 + _where(state)
             )
         time.sleep(0.05)
+
+
+def _human_recognition(bus: Bus) -> dict[str, float | None]:
+    """HAR's misses and insertions as the simulated person saw them (None: it did not say)."""
+    try:
+        health = bus.query_one(TOPICS.status, 2.0, service=HUMAN.name).health
+    except NoReply:
+        health = {}
+    return {
+        f"har_{name}": value if isinstance(value := health.get(name), float) else None
+        for name in ("misses", "insertions")
+    }
 
 
 def _human_done(bus: Bus) -> bool:

@@ -61,6 +61,10 @@ class Performer:
         self.recognised: list[str] = []
         self.performed_at: float | None = None
         self.handovers: set[tuple[str, str]] = set()
+        self.misses = 0
+        """Performances HAR did not recognise in time."""
+        self.insertions = 0
+        """Gestures HAR recognised that the person was not performing."""
 
     def on_state(self, state: PlannerState) -> None:
         """Takes the planner's state, unless an older one than the newest seen."""
@@ -69,10 +73,14 @@ class Performer:
 
     def on_gesture(self, label: str) -> None:
         """Takes a gesture HAR recognised on this person's wearable."""
+        entry = self.entries[self.position] if self.position < len(self.entries) else None
+        if not self.acting or entry is None or label != entry.gesture:
+            self.insertions += 1
         self.recognised.append(label)
 
     def progress(self) -> dict[str, str | float | bool]:
-        """Entries performed, entries in all, the current entry's action, whether acting."""
+        """Entries performed, entries in all, the current entry's action, whether acting, and
+        HAR's misses and insertions seen so far."""
         current = self.entries[self.position].action if self.position < len(self.entries) else ""
         return {
             "performed": float(self.position),
@@ -80,6 +88,8 @@ class Performer:
             "current": current,
             "acting": self.acting,
             "person": self.actor.person.name,
+            "misses": float(self.misses),
+            "insertions": float(self.insertions),
         }
 
     def step(self, now: float) -> list[Batch]:
@@ -169,6 +179,7 @@ class Performer:
             log.info("performed every action of the sequence")
 
     def _retry(self, entry: Entry) -> None:
+        self.misses += 1
         self.attempt += 1
         self.acting = False
         if self.attempt >= ATTEMPTS:

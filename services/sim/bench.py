@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 import os
-import socket
 import statistics
 import subprocess
 import sys
@@ -28,7 +27,7 @@ import mujoco
 import numpy as np
 
 from tandem.bus import Bus
-from tandem.config import BusConfig
+from tandem.config import BusConfig, free_port
 from tandem.messages import TOPICS, JointCommand, JointState
 
 from .kinematics import ARM_JOINT_NAMES
@@ -132,10 +131,7 @@ def _physics_factor(backend: MujocoBackend, duration_s: float) -> tuple[float, f
 
 
 def _publish_rates(duration_s: float) -> list[float]:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    endpoint = f"tcp/127.0.0.1:{port}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     config = BusConfig(connect=(endpoint,), listen=(endpoint,), prefix=f"bench{os.getpid()}")
     environment = dict(
         os.environ,

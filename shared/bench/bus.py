@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
 import statistics
 import struct
 import subprocess
@@ -26,7 +25,7 @@ from typing import Any
 import zenoh
 
 from tandem.bus import Bus
-from tandem.config import BusConfig
+from tandem.config import BusConfig, free_port
 from tandem.messages import TOPICS, BenchProbe
 
 IMPLEMENTATIONS = ("zenoh", "tandem")
@@ -35,12 +34,6 @@ LATENCY_RATE_HZ = 1000.0
 ROUNDS = 5
 IDLE_END_S = 1.0
 _HEADER = struct.Struct("<QQ")
-
-
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
 
 
 def _probe(size: int) -> BenchProbe:
@@ -172,7 +165,7 @@ def _measure(implementation: str, config: BusConfig, phase: str, count: int, siz
 
 def run_bus_benchmark(count: int = 100_000, size: int = 200, rounds: int = ROUNDS) -> dict:
     """Latency and throughput of plain zenoh-python and of the Tandem bus, side by side."""
-    port = _free_port()
+    port = free_port()
     config = BusConfig(connect=(f"tcp/127.0.0.1:{port}",), listen=(f"tcp/127.0.0.1:{port}",))
     results: dict[str, dict[str, list[float]]] = {
         name: {

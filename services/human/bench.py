@@ -1,0 +1,299 @@
+"""``tandem bench cooperation``: complete cooperations over a population of people never seen.
+
+Each run is a ``tandem demo`` of its own (router, every service and the simulated person as
+real processes on a port of their own) on the kinematic backend under simulated time, with a
+held-out person of :mod:`tandem.human.population`. Who the person is decides, reproducibly
+(:func:`plan_run`), the order they choose among the task's allowed ones (:data:`ORDERS`,
+with :data:`ORDER_PREFERENCE`) and whether they make a mistake (:data:`MISTAKE_RATE`: HAR
+reports a screwing they never made, once they are done, as a recogniser's insertion would).
+Every person runs twice: with the adaptive planner, and with the fixed-order baseline (the
+robot follows the cheapest plan found at the start, ``tandem demo --fixed-order``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from tandem.bus import Bus
+from tandem.config import BusConfig, free_port
+from tandem.inject import inject_gesture
+from tandem.launcher import tandem_command
+from tandem.messages import TOPICS, Gesture, PlannerState
+
+from .errors import HumanError
+from .population import HELD_OUT_START, is_held_out
+
+__all__ = [
+    "MISTAKE_RATE",
+    "ORDERS",
+    "ORDER_PREFERENCE",
+    "RunPlan",
+    "format_report",
+    "plan_run",
+    "plot_makespans",
+    "run_benchmark",
+]
+
+ORDERS: dict[str, dict[str, str]] = {
+    "screwing": {
+        "driver-first": "PickUp,Screwing,PutDown",
+        "screw-first": "PickUp@h5,PutDown,PickUp,Screwing,PutDown",
+    },
+    "table": {"robot-alone": ""},
+}
+"""The orders a person may choose, by task: their part, as ``tandem demo --human-sequence``.
+In the screwing task the person drives the screw with the driver (the plan's expectation),
+or first places the screw by hand (h5). In the table task the cell supports no deviation of
+the person yet: the robot assembles it, the person is beside it."""
+ORDER_PREFERENCE: dict[str, dict[str, float]] = {
+    "screwing": {"driver-first": 0.65, "screw-first": 0.35},
+    "table": {"robot-alone": 1.0},
+}
+"""The share of persons who choose each order."""
+MISTAKE_RATE = 0.25
+"""The share of runs in which HAR reports a gesture the person never made."""
+WRONG_GESTURE = "screwing"
+RUN_TIMEOUT_S = 400.0
+
+
+class RunPlan(NamedTuple):
+    """What a person does in a run: the order chosen and whether a wrong gesture comes."""
+
+    person: int
+    task: str
+    order: str
+    sequence: str
+    mistake: bool
+
+
+def plan_run(person: int, task: str) -> RunPlan:
+    """The order ``person`` chooses in ``task`` and whether their run has a mistake: drawn
+    from the person's id, so the same person always does the same."""
+    if task not in ORDERS:
+        raise HumanError(f"--tasks: unknown task {task!r}; expected some of {', '.join(ORDERS)}")
+    rng = np.random.default_rng([person, sorted(ORDERS).index(task), 22])
+    names = list(ORDERS[task])
+    weights = np.array([ORDER_PREFERENCE[task][name] for name in names])
+    order = names[int(rng.choice(len(names), p=weights / weights.sum()))]
+    mistake = bool(rng.random() < MISTAKE_RATE)
+    return RunPlan(person, task, order, ORDERS[task][order], mistake)
+
+
+def run_benchmark(
+    persons: range = range(HELD_OUT_START, HELD_OUT_START + 20),
+    tasks: tuple[str, ...] = ("screwing", "table"),
+    baseline: bool = True,
+    plot: Path | None = None,
+    workdir: Path | None = None,
+) -> dict[str, Any]:
+    """Runs every person of ``persons`` in every task, adaptive and (with ``baseline``)
+    fixed-order; returns the runs and their aggregates, and draws them into ``plot`` (PNG)
+    when given."""
+    seen = [person for person in persons if not is_held_out(person)]
+    if seen:
+        raise HumanError(f"--persons: {seen[0]} is in HAR's training set; use held-out ids")
+    plans = [plan_run(person, task) for task in tasks for person in persons]
+    policies = ("adaptive", "fixed") if baseline else ("adaptive",)
+    started = time.monotonic()
+    runs = []
+    with tempfile.TemporaryDirectory(prefix="tandem-cooperation-", dir=workdir) as scratch:
+        for index, run in enumerate(plans):
+            for policy in policies:
+                directory = Path(scratch) / f"{index}-{policy}"
+                runs.append(_run(run, policy, directory))
+    wall_s = time.monotonic() - started
+    report: dict[str, Any] = {
+        "persons": f"{persons.start}-{persons.stop - 1}",
+        "tasks": list(tasks),
+        "runs": runs,
+        "wall_s": wall_s,
+        **_aggregate([run for run in runs if run["policy"] == "adaptive"]),
+    }
+    fixed = [run for run in runs if run["policy"] == "fixed"]
+    if fixed:
+        report["baseline"] = _aggregate(fixed)
+        report["baseline_makespan_s_median"] = report["baseline"]["makespan_s_median"]
+    if plot is not None:
+        plot_makespans(runs, plot)
+        report["plot"] = str(plot)
+    return report
+
+
+def _run(run: RunPlan, policy: str, directory: Path) -> dict[str, Any]:
+    """One cooperation: ``tandem demo`` on a cell of its own, with the run's mistake."""
+    directory.mkdir(parents=True)
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    prefix = f"coop{os.getpid()}x{directory.name.replace('-', 'x')}"
+    environment = dict(
+        os.environ,
+        TANDEM_CONNECT=endpoint,
+        TANDEM_LISTEN=endpoint,
+        TANDEM_PREFIX=prefix,
+        TANDEM_STATE_DIR=str(directory / "state"),
+        TANDEM_LOG="WARNING",
+    )
+    command = [
+        *tandem_command("demo", "--headless", "--json", "--sim-time"),
+        *("--backend", "kinematic", "--task", run.task, "--person", str(run.person)),
+        *("--seed", str(run.person), "--human-sequence", run.sequence),
+        *("--log", str(directory / "cell.log")),
+        *(("--fixed-order",) if policy == "fixed" else ()),
+    ]
+    config = BusConfig(connect=(endpoint,), listen=(), prefix=prefix)
+    done = threading.Event()
+    injected: list[float] = []
+    if run.mistake:
+        threading.Thread(
+            target=_wrong_gesture, args=(config, run, done, injected), daemon=True
+        ).start()
+    started = time.monotonic()
+    try:
+        result = subprocess.run(
+            command,
+            env=environment,
+            capture_output=True,
+            text=True,
+            timeout=RUN_TIMEOUT_S,
+        )
+        stdout, code = result.stdout, result.returncode
+    except subprocess.TimeoutExpired as expired:
+        stdout, code = str(expired.stdout or ""), -1
+    finally:
+        done.set()
+    summary = json.loads(stdout) if stdout.strip().startswith("{") else {}
+    return {
+        "person": run.person,
+        "task": run.task,
+        "policy": policy,
+        "order": run.order,
+        "mistake": run.mistake,
+        "wrong_gestures_injected": len(injected),
+        "completed": bool(summary.get("solved")) and code == 0,
+        "makespan_s": summary.get("makespan_s"),
+        "human_idle_s": summary.get("human_idle_s"),
+        "robot_idle_s": summary.get("robot_idle_s"),
+        "har_misses": summary.get("har_misses"),
+        "har_insertions": summary.get("har_insertions"),
+        "null_episodes_s": summary.get("null_episodes_s", []),
+        "ambiguous_episodes_s": summary.get("ambiguous_episodes_s", []),
+        "stalls": summary.get("stalls", []),
+        "plan_executed": summary.get("plan_executed", []),
+        "realtime_factor": summary.get("realtime_factor"),
+        "wall_s": time.monotonic() - started,
+        "error": summary.get("error", "" if code == 0 else f"tandem demo exited with {code}"),
+    }
+
+
+def _wrong_gesture(
+    config: BusConfig, run: RunPlan, done: threading.Event, injected: list[float]
+) -> None:
+    """Once the person's part is recognised and the plan's first hyperarc is done, HAR
+    reports a :data:`WRONG_GESTURE` the person never made."""
+    wanted = len([entry for entry in run.sequence.split(",") if entry])
+    labels: list[str] = []
+    states: list[PlannerState] = []
+    try:
+        with Bus("cooperation-bench", config, connect_timeout_s=RUN_TIMEOUT_S) as bus:
+            bus.subscribe(TOPICS.gesture, lambda gesture, key: _take(labels, gesture))
+            bus.subscribe(TOPICS.planner_state, lambda state, key: states.append(state))
+            while not done.wait(0.05):
+                state = states[-1] if states else None
+                if state is None or state.solved or len(labels) < wanted:
+                    continue
+                if "done" in state.hyperarcs.values():
+                    inject_gesture(config, WRONG_GESTURE, 0.9, "operator")
+                    injected.append(time.monotonic())
+                    return
+    except Exception as error:  # the run goes on without its mistake; the report says so
+        print(f"cooperation bench: no wrong gesture: {error}", file=sys.stderr)
+
+
+def _take(labels: list[str], gesture: Gesture) -> None:
+    labels.append(gesture.label)
+
+
+def _aggregate(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """``completion_rate``, ``stalls``, ``makespan_s_median`` and its IQR, and the median
+    ``realtime_factor`` of ``runs``."""
+    makespans = [run["makespan_s"] for run in runs if run["completed"]]
+    factors = [run["realtime_factor"] for run in runs if run["realtime_factor"]]
+    quartiles = np.percentile(makespans, [25, 75]).tolist() if makespans else [None, None]
+    return {
+        "runs_count": len(runs),
+        "completion_rate": sum(run["completed"] for run in runs) / len(runs) if runs else 0.0,
+        "stalls": sum(len(run["stalls"]) for run in runs),
+        "makespan_s_median": statistics.median(makespans) if makespans else None,
+        "makespan_s_iqr": quartiles,
+        "realtime_factor": statistics.median(factors) if factors else None,
+        "null_episodes": sum(len(run["null_episodes_s"]) for run in runs),
+        "ambiguous_episodes": sum(len(run["ambiguous_episodes_s"]) for run in runs),
+    }
+
+
+def plot_makespans(runs: list[dict[str, Any]], path: Path) -> None:
+    """Makespan per person, one panel per task: a marker per order, filled for the adaptive
+    planner and hollow for the fixed-order baseline."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tasks = sorted({run["task"] for run in runs})
+    figure, axes = plt.subplots(len(tasks), 1, figsize=(8, 3 * len(tasks)), squeeze=False)
+    markers = ("o", "s", "^", "D")
+    for axis, task in zip(axes[:, 0], tasks, strict=True):
+        orders = sorted({run["order"] for run in runs if run["task"] == task})
+        for marker, order in zip(markers, orders, strict=False):
+            for policy, face in (("adaptive", None), ("fixed", "none")):
+                chosen = [
+                    run
+                    for run in runs
+                    if run["task"] == task
+                    and run["order"] == order
+                    and run["policy"] == policy
+                    and run["completed"]
+                ]
+                if chosen:
+                    axis.scatter(
+                        [run["person"] for run in chosen],
+                        [run["makespan_s"] for run in chosen],
+                        marker=marker,
+                        facecolors=face,
+                        edgecolors="C0" if policy == "adaptive" else "C3",
+                        color="C0" if policy == "adaptive" else "C3",
+                        label=f"{order}, {policy}",
+                    )
+        axis.set_title(f"{task}: makespan per person (cell time)")
+        axis.set_xlabel("person")
+        axis.set_ylabel("makespan [s]")
+        axis.legend(fontsize=8)
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+
+
+def format_report(report: dict[str, Any]) -> str:
+    """The aggregates, for a person."""
+    lines = [f"persons {report['persons']}, tasks {', '.join(report['tasks'])}"]
+    for name, block in (("adaptive", report), ("fixed-order", report.get("baseline"))):
+        if block is None:
+            continue
+        lines.append(
+            f"{name:<12} completed {block['completion_rate']:.0%} of {block['runs_count']}, "
+            f"stalls {block['stalls']}, makespan median {block['makespan_s_median']} s "
+            f"(IQR {block['makespan_s_iqr']}), realtime factor {block['realtime_factor']}"
+        )
+    lines.append(f"wall time {report['wall_s']:.0f} s")
+    return "\n".join(lines)
