@@ -76,6 +76,26 @@ services:
     depends_on:
     - router
     restart: unless-stopped
+  console:
+    image: tandem:latest
+    build:
+      context: .
+      dockerfile: Dockerfile
+    command:
+    - tandem
+    - run
+    - console
+    - --task
+    - screwing
+    environment:
+      TANDEM_CONNECT: tcp/router:7447
+      TANDEM_PREFIX: tandem
+      TANDEM_CONSOLE_HOST: 0.0.0.0
+    depends_on:
+    - router
+    restart: unless-stopped
+    ports:
+    - 127.0.0.1:8080:8080
   sim-kinematic:
     image: tandem:latest
     build:

@@ -261,6 +261,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     run.add_argument("options", nargs=argparse.REMAINDER, help="the service's own options")
     run.set_defaults(handler=_run)
 
+    # `tandem console ...` is `tandem run console ...` (main), listed here for the help
+    commands.add_parser("console", help="the operator console alone (`tandem console --help`)")
+
     up = commands.add_parser("up", help="start the router and every service")
     up.add_argument(
         "--task", default=DEFAULT_TASK, help="the planner's task: a shipped name or a file"
@@ -386,6 +389,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``tandem``."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["console"]:
+        argv = ["run", *argv]
     arguments = build_parser(argv[0] if argv else None).parse_args(argv)
     try:
         return arguments.handler(arguments)

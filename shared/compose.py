@@ -63,6 +63,9 @@ def compose_document(config: BusConfig | None = None) -> dict[str, Any]:
 
     for spec in SERVICES:
         services[spec.name] = container(spec.command(options))
+    # the console's page, on the host's loopback only (docs/console.md)
+    services["console"]["environment"]["TANDEM_CONSOLE_HOST"] = "0.0.0.0"
+    services["console"]["ports"] = ["127.0.0.1:8080:8080"]
     backend = find_service("sim")
     for name in BACKENDS:
         if name != options.backend:  # the alternatives: `--profile NAME up --scale sim=0`

@@ -160,6 +160,7 @@ class PlannerState(Message, frozen=True):
         elapsed_s: Time from the first action (gesture or robot command) to now, or to the
             task solved [s]; the makespan once solved.
         run: The planner run's id, part of every command id.
+        paused: An operator paused the planner: no robot command goes out until resumed.
     """
 
     task: str
@@ -177,6 +178,7 @@ class PlannerState(Message, frozen=True):
     blocked: tuple[NextAction, ...] = ()
     elapsed_s: Seconds = 0.0
     run: str = ""
+    paused: bool = False
 
 
 class Suggestion(Message, frozen=True):
@@ -546,6 +548,9 @@ class TOPICS:
     planner_unblock = Topic(
         "planner/unblock/{agent}", PlannerState, "query", "planner", "by an operator"
     )
+    planner_pause = Topic("planner/pause", PlannerState, "query", "planner", "by an operator")
+    planner_resume = Topic("planner/resume", PlannerState, "query", "planner", "by an operator")
+    planner_restart = Topic("planner/restart", PlannerState, "query", "planner", "by an operator")
     suggestion = Topic("planner/suggestion", Suggestion, "pub", "planner", "on change")
     robot_command = Topic("robot/command", RobotCommand, "pub", "planner", "per plan step")
     robot_feedback = Topic("robot/feedback", RobotFeedback, "pub", "controller", "per change")

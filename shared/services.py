@@ -82,6 +82,11 @@ def _sim_arguments(options: LaunchOptions) -> tuple[str, ...]:
     return ("--backend", options.backend, *scene, *speed, *headless)
 
 
+def _console_arguments(options: LaunchOptions) -> tuple[str, ...]:
+    login = ("--login", f"{options.secrets}/console-users.txt") if options.secure else ()
+    return ("--task", options.task, *login)
+
+
 BACKENDS = ("mujoco", "kinematic")
 
 SERVICES: tuple[ServiceSpec, ...] = (
@@ -108,6 +113,12 @@ SERVICES: tuple[ServiceSpec, ...] = (
         "AND/OR cooperation planner",
         "tandem.planner.service:PlannerService",
         _planner_arguments,
+    ),
+    ServiceSpec(
+        "console",
+        "operator console: the cell in a browser, http://127.0.0.1:8080/",
+        "tandem.console.service:ConsoleService",
+        _console_arguments,
     ),
 )
 

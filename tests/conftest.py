@@ -9,6 +9,8 @@ import pytest
 
 from support.router import Router, free_port
 
+os.environ.setdefault("TANDEM_CONSOLE_PORT", "0")  # every cell's console on a free port
+
 
 @pytest.fixture
 def router() -> Iterator[Router]:

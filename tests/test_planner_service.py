@@ -243,6 +243,33 @@ def test_an_operator_unblocks_an_arm_with_a_query(
         assert cell.state().plan == ("h8", "h4", "h2", "h1")
 
 
+def test_an_operator_pauses_resumes_and_starts_the_task_over(
+    router: Router, cell: Peers, tmp_path: Path
+) -> None:
+    with running_planner(router, tmp_path / "journal"):
+        assert wait_for(lambda: len(cell.commands) == 1)
+        cell.finish(cell.commands[0])  # h8's first step done: the journal has a record
+        assert wait_for(lambda: len(cell.commands) == 2)
+        replies = cell.bus.query(TOPICS.planner_pause, 2.0)
+        assert len(replies) == 1 and isinstance(replies[0][1], PlannerState)
+        assert wait_for(lambda: cell.state().paused)
+        cell.finish(cell.commands[1], "cancelled", "stopped by the console")
+        time.sleep(1.5)  # past RESEND_S: nothing goes out while paused
+        assert len(cell.commands) == 2
+        cell.bus.query(TOPICS.planner_resume, 2.0)
+        assert wait_for(lambda: not cell.state().paused and len(cell.commands) == 3)
+        before = cell.state()
+        cell.bus.query(TOPICS.planner_restart, 2.0)
+        # the step in flight is stopped, and the new run dispatches the first step again
+        assert wait_for(lambda: len(cell.commands) == 5)
+        stop, first = cell.commands[3:5]
+        assert (stop.id, stop.command) == (f"{cell.commands[2].id}-stop", "stop")
+        assert (first.pose, first.command) == ("plate_approach", "position")
+        assert wait_for(lambda: cell.state().run != before.run)
+        assert cell.state().hyperarcs["h8"] == "active" and cell.state().seq > before.seq
+        assert (tmp_path / "journal.old").exists()
+
+
 @pytest.mark.parametrize(
     ("content", "message"),
     [

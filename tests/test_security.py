@@ -38,6 +38,7 @@ SOURCES: dict[str, list[tuple[str, str | None]]] = {
     "har": [("services/har/service.py", None), ("shared/inject.py", "inject_gesture")],
     "controller": [("services/controller/service.py", None)],
     "planner": [("services/planner/service.py", None)],
+    "console": [("services/console/service.py", None)],
     "human": [("services/human/service.py", None), ("shared/inject.py", "inject_imu")],
     "recorder": [("services/sim/recorder.py", None)],
     "observer": [("services/human/demo.py", None), ("shared/status.py", None)],
@@ -196,8 +197,9 @@ def test_every_principal_has_its_own_keys_only() -> None:
         for key in set().union(*puts.values())
     }
     assert writers["cell/robot/joint_command"] == ["controller"]
-    assert writers["cell/robot/command"] == ["planner"]
-    assert writers["cell/har/gesture"] == ["har"]
+    # the console's stop; its gestures, which it sends only in a test cell (docs/console.md)
+    assert writers["cell/robot/command"] == ["console", "planner"]
+    assert writers["cell/har/gesture"] == ["console", "har"]
     assert writers["cell/wearable/*/imu"] == ["human"]
     assert acl["default_permission"] == "deny"
     assert [subject["usernames"] for subject in acl["subjects"]] == [[name] for name in NAMES]

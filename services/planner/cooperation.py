@@ -17,6 +17,9 @@ lease, so that a frozen backend is noticed before the retry goes out; a step tha
 because the robot's state was unavailable (:data:`UNAVAILABLE`), or that was pre-empted
 (``cancelled``), is withdrawn rather than failed, so it uses up no retry.
 
+An operator may pause the planner (:meth:`Cooperation.on_pause`): no robot command goes out
+until :meth:`Cooperation.on_resume`; the pause is not journaled.
+
 Null mode is a pause: after an out-of-context gesture, robot commands wait at most the
 task's ``null_wait_s`` for an event that explains it, then go out. Gestures under the task's
 ``min_confidence`` are journaled and shown as uncertain, and change nothing else.
@@ -142,6 +145,7 @@ class Cooperation:
         self.alive: set[str] = set()
         self.seen: set[str] = set()  # robot services seen alive since the start
         self.pauses = 0
+        self.operator_paused = False
         self.uncertain_gestures = 0
         self._retry_at = -math.inf  # monotonic time before which nothing is dispatched [s]
         self._null_until: float | None = None  # end of null mode's wait [s], once it began
@@ -162,8 +166,14 @@ class Cooperation:
 
     @property
     def paused(self) -> bool:
-        """Whether robot commands are held back (a robot service is missing)."""
+        """Whether robot commands are held back because a robot service is missing."""
         return bool(self.missing)
+
+    @property
+    def held(self) -> bool:
+        """Whether robot commands are held back: a robot service is missing, or an operator
+        paused the planner."""
+        return self.paused or self.operator_paused
 
     def health(self) -> dict[str, str | float | bool]:
         """The service's health figures."""
@@ -181,6 +191,7 @@ class Cooperation:
             "commands_in_flight": float(len(self.in_flight)),
             "paused": self.paused,
             "paused_for": ",".join(self.missing),
+            "operator_paused": self.operator_paused,
             "pauses": float(self.pauses),
         }
 
@@ -195,7 +206,7 @@ class Cooperation:
         up, the previous run died between journaling and sending them, or the controller or
         the backend went away meanwhile. Command ids are unique, so a controller that has one
         already only reports it again. Dispatches what was held back, once it may."""
-        if self.paused:
+        if self.held:
             return Publication()
         dropped = self.planner.improve()
         if dropped is not None:
@@ -264,6 +275,31 @@ class Cooperation:
             return Publication()
         self._apply(self.journal.append(ClearRecord(self.journal.next_seq, agent)))
         return self._after_change(now)
+
+    def on_pause(self, now: float) -> Publication:
+        """An operator pauses the planner: no robot command goes out (none is sent again)
+        until :meth:`on_resume`; what is in flight is not stopped here."""
+        if self.operator_paused:
+            return Publication()
+        self.operator_paused = True
+        log.warning("paused by an operator; %d commands in flight", len(self.in_flight))
+        return self._after_change(now)
+
+    def on_resume(self, now: float) -> Publication:
+        """An operator resumes the planner: what was held back goes out."""
+        if not self.operator_paused:
+            return Publication()
+        self.operator_paused = False
+        log.info("resumed by an operator")
+        return self._after_change(now)
+
+    def stops_in_flight(self) -> tuple[RobotCommand, ...]:
+        """A stop for each command in flight, for a run that is set aside (the task starts
+        over); nothing is journaled."""
+        return tuple(
+            RobotCommand(id=f"{f.command.id}-stop", command="stop", arm=f.command.arm)
+            for f in self.in_flight.values()
+        )
 
     def on_feedback(self, feedback: RobotFeedback, now: float) -> Publication:
         """Progress of a robot command; only the end of a command changes the task."""
@@ -374,7 +410,7 @@ class Cooperation:
                 or action.agent in busy
             ):
                 continue
-            if self.paused or now < self._hold_until():
+            if self.held or now < self._hold_until():
                 self._deferred = True
                 break
             command = self._command_for(action)
@@ -512,6 +548,7 @@ class Cooperation:
             blocked=tuple(NextAction(*block[:3]) for block in snapshot.blocked),
             elapsed_s=0.0 if started is None else max(0.0, end - started),
             run=self.journal.run,
+            paused=self.operator_paused,
         )
 
     def _log(self, what: str, outcome: Outcome) -> None:

@@ -4,7 +4,9 @@ An adapter: gestures from HAR, feedback from the controller, liveliness of the r
 services and the tick go to one :class:`~.cooperation.Cooperation`, with the monotonic time;
 what it returns (robot commands, then the state and the suggestion) is published. The logic,
 faults included, is described there. Each robot agent whose name can be a key chunk gets an
-operator's query, ``planner/unblock/<agent>``, that lifts its blocks on the service thread.
+operator's query, ``planner/unblock/<agent>``, that lifts its blocks on the service thread;
+``planner/pause``, ``planner/resume`` and ``planner/restart`` (the task over, from a journal
+set aside) are the operator's too.
 """
 
 from __future__ import annotations
@@ -36,9 +38,13 @@ class PlannerService(Service):
 
     name = "planner"
 
-    def __init__(self, bus: Bus, cooperation: Cooperation) -> None:
+    def __init__(
+        self, bus: Bus, cooperation: Cooperation, start_over: Callable[[], Cooperation]
+    ) -> None:
+        """``start_over()`` closes the journal, sets it aside and returns a new run."""
         super().__init__(bus)
         self.cooperation = cooperation
+        self.start_over = start_over
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
@@ -62,7 +68,8 @@ class PlannerService(Service):
             arguments.journal
             or Path(os.environ.get("TANDEM_STATE_DIR", "var")) / "planner" / f"{task.name}.journal"
         )
-        journal = Journal.open(journal_path, task.name, task_digest(path), arguments.fresh)
+        digest = task_digest(path)
+        journal = Journal.open(journal_path, task.name, digest, arguments.fresh)
         log.info(
             "task %s from %s; journal %s (%d records)",
             task.name,
@@ -78,7 +85,15 @@ class PlannerService(Service):
         # collector's passes, which over a large graph took ~100 ms in the middle of an event
         gc.collect()
         gc.freeze()
-        return cls(bus, cooperation)
+
+        def start_over() -> Cooperation:
+            service.cooperation.journal.close()
+            fresh = Journal.open(journal_path, task.name, digest, fresh=True)
+            log.info("the task starts over; the journal was set aside")
+            return Cooperation(task, fresh, time.time_ns() // 1000, clock=time.perf_counter)
+
+        service = cls(bus, cooperation, start_over)
+        return service
 
     def setup(self) -> None:
         self.state_publisher = self.bus.publisher(TOPICS.planner_state)
@@ -88,25 +103,44 @@ class PlannerService(Service):
         for agent in self.cooperation.task.agents.values():
             if agent.kind == AgentKind.ROBOT and _is_key_chunk(agent.name):
                 self.bus.queryable(
-                    TOPICS.planner_unblock, self._unblock_answer(agent.name), agent=agent.name
+                    TOPICS.planner_unblock,
+                    self._operator_answer(self.on_unblock, agent.name),
+                    agent=agent.name,
                 )
+        self.bus.queryable(TOPICS.planner_pause, self._operator_answer(self.on_pause))
+        self.bus.queryable(TOPICS.planner_resume, self._operator_answer(self.on_resume))
+        self.bus.queryable(TOPICS.planner_restart, self._operator_answer(self.on_restart))
         self.on(TOPICS.gesture, self.on_gesture)
         self.on(TOPICS.robot_feedback, self.on_feedback)
         self.on_liveliness(self.on_alive)
         self._publish(self.cooperation.begin(time.monotonic()))
 
-    def _unblock_answer(self, agent: str) -> Callable[[], PlannerState]:
-        """The answer to ``planner/unblock/<agent>``: it queues the request for the service
-        thread and replies with the state as it is."""
+    def _operator_answer(
+        self, handler: Callable[[str, str], None], argument: str = ""
+    ) -> Callable[[], PlannerState]:
+        """The answer to an operator's query: it queues ``handler(argument, key)`` for the
+        service thread and replies with the state as it is."""
 
         def answer() -> PlannerState:
-            self._inbox.put((self.on_unblock, agent, "planner/unblock"))  # the service thread
+            self._inbox.put((handler, argument, "operator"))  # the service thread
             return self.cooperation.state_message
 
         return answer
 
     def on_unblock(self, agent: str, key: str) -> None:
         self._publish(self.cooperation.on_unblock(agent, time.monotonic()))
+
+    def on_pause(self, _: str, key: str) -> None:
+        self._publish(self.cooperation.on_pause(time.monotonic()))
+
+    def on_resume(self, _: str, key: str) -> None:
+        self._publish(self.cooperation.on_resume(time.monotonic()))
+
+    def on_restart(self, _: str, key: str) -> None:
+        stops = self.cooperation.stops_in_flight()
+        self.cooperation = self.start_over()
+        begun = self.cooperation.begin(time.monotonic())
+        self._publish(begun._replace(commands=stops + begun.commands))
 
     def tick(self) -> None:
         self._publish(self.cooperation.tick(time.monotonic()))

@@ -103,6 +103,29 @@ def test_pause_while_a_robot_service_is_gone_and_resume(started) -> None:
     assert (health["paused"], health["pauses"], health["paused_for"]) == (False, 1.0, "")
 
 
+def test_an_operator_pause_holds_every_robot_command_until_resumed(started) -> None:
+    instance, _ = started
+    paused = instance.on_pause(0.5)
+    assert paused.commands == () and paused.state is not None and paused.state.paused
+    assert instance.on_pause(0.6) == Publication()  # paused already
+    # the operator's stop cancelled the step: it is withdrawn and not offered again
+    during = instance.on_feedback(finished(FIRST, "cancelled", "stopped by console"), 1.0)
+    assert during.commands == () and during.state is not None
+    assert instance.tick(5.0) == Publication()  # nothing is sent again while paused
+    assert instance.health()["operator_paused"] is True
+    resumed = instance.on_resume(6.0)
+    assert resumed.state is not None and not resumed.state.paused
+    assert [(c.command, c.pose) for c in resumed.commands] == [("position", "plate_approach")]
+    assert instance.on_resume(6.1) == Publication()  # not paused
+
+
+def test_stops_in_flight_stop_each_command_sent(started) -> None:
+    instance, _ = started
+    assert instance.stops_in_flight() == (
+        RobotCommand(id=f"{FIRST.id}-stop", command="stop", arm="left"),
+    )
+
+
 def test_commands_in_flight_are_sent_again_on_resume(started) -> None:
     instance, _ = started
     instance.on_feedback(finished(FIRST, "accepted"), 0.1)

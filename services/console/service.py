@@ -1,0 +1,314 @@
+"""``tandem run console`` (also ``tandem console``): the operator console on the bus.
+
+An adapter: planner states and suggestions, gestures, robot commands and feedback, the
+objects of the cell, liveliness and the services' status replies go to one
+:class:`~.model.ConsoleModel` with the time, on the service thread; its updates go to every
+page (:class:`~.web.WebServer`). A page's controls are checked (:func:`~.controls.parse_control`)
+on the server's thread and carried out in order on a thread of their own (they query the
+planner, which may take up to :data:`QUERY_S`); the status poller asks ``*/status`` every
+``--status-period`` seconds on another. A stop publishes ``stop`` for both arms at once, pauses
+the planner (so that it does not send the withdrawn step again) and publishes a second stop
+for anything sent meanwhile.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import itertools
+import logging
+import os
+import queue
+import threading
+import time
+from pathlib import Path
+
+from tandem.bus import Bus, NoReply
+from tandem.messages import (
+    TOPICS,
+    Gesture,
+    PlannerState,
+    RobotCommand,
+    RobotFeedback,
+    ServiceStatus,
+    Suggestion,
+    WorldObjects,
+)
+from tandem.planner import TaskError, find_task, load_task
+from tandem.service import Health, Service
+from tandem.services import DEFAULT_TASK, SERVICES
+
+from .controls import ROLES, Control, parse_control
+from .errors import ConsoleError, ControlError
+from .graph_layout import layout_task
+from .model import ConsoleModel, Update
+from .sessions import SESSION_S, Sessions, load_users, make_users
+from .web import Reply, WebOptions, WebServer
+
+log = logging.getLogger("tandem.console")
+
+HOST_VARIABLE = "TANDEM_CONSOLE_HOST"
+"""The environment variable that sets the default address (a container's: ``0.0.0.0``)."""
+PORT_VARIABLE = "TANDEM_CONSOLE_PORT"
+"""The environment variable that sets the default port (the tests' cells take any free one)."""
+QUERY_S = 1.0
+"""How long a control waits for the planner's reply [s]."""
+
+
+class ConsoleService(Service):
+    """Serves the operator console's page and carries out its controls."""
+
+    name = "console"
+
+    def __init__(
+        self,
+        bus: Bus,
+        model: ConsoleModel,
+        options: WebOptions,
+        sessions: Sessions | None,
+        test_cell: bool,
+        status_period_s: float,
+    ) -> None:
+        super().__init__(bus)
+        self.model = model
+        self.test_cell = test_cell
+        self.status_period_s = status_period_s
+        self.lock = threading.Lock()  # the model, between the service and the server threads
+        self.web = WebServer(options, sessions, self.now, self._snapshot, self._on_text)
+        self._controls: queue.SimpleQueue[tuple[Control, Reply] | None] = queue.SimpleQueue()
+        self._stop_ids = itertools.count(1)
+        self._gesture_seq = itertools.count(time.time_ns() // 1000)  # above a predecessor's
+        self.controls_done = 0
+        self.controls_refused = 0
+
+    def now(self) -> float:
+        """The console's time [s, monotonic]: the one place it reads the clock."""
+        return time.monotonic()
+
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument(
+            "--host",
+            default=os.environ.get(HOST_VARIABLE, "127.0.0.1"),
+            help=f"address to serve the page on (default ${HOST_VARIABLE} or 127.0.0.1)",
+        )
+        parser.add_argument(
+            "--port",
+            type=int,
+            default=int(os.environ.get(PORT_VARIABLE, "8080")),
+            help=f"port (0: any free one; default ${PORT_VARIABLE} or 8080)",
+        )
+        parser.add_argument(
+            "--task", default=DEFAULT_TASK, help="the task whose graph is drawn (name or file)"
+        )
+        parser.add_argument(
+            "--login",
+            metavar="USERS",
+            help="the page asks for a login against this users file (made, with an operator "
+            "and a viewer, when missing)",
+        )
+        parser.add_argument(
+            "--session-s", type=float, default=SESSION_S, help="how long a login lasts [s]"
+        )
+        parser.add_argument(
+            "--role",
+            choices=ROLES,
+            default="operator",
+            help="the role of every page when there is no login",
+        )
+        parser.add_argument(
+            "--origin", action="append", default=[], help="another origin the page may have"
+        )
+        parser.add_argument(
+            "--test-cell", action="store_true", help="a test cell: the page may inject gestures"
+        )
+        parser.add_argument(
+            "--status-period", type=float, default=1.0, help="status queries every so often [s]"
+        )
+
+    @classmethod
+    def create(cls, bus: Bus, arguments: argparse.Namespace) -> ConsoleService:
+        if not 0 <= arguments.port <= 65535:
+            raise ValueError(f"--port {arguments.port}: expected 0 to 65535")
+        if not arguments.session_s > 0 or not arguments.status_period > 0:
+            raise ValueError("--session-s and --status-period must be positive")
+        try:
+            layout = layout_task(load_task(find_task(arguments.task)))
+        except (TaskError, ConsoleError) as error:
+            log.warning("no graph drawn: %s", error)
+            layout = None
+        sessions = None
+        if arguments.login:
+            users = Path(arguments.login)
+            if not users.exists():
+                make_users(users)
+                log.info("made %s: an operator and a viewer (passwords beside it)", users)
+            sessions = Sessions(load_users(users), arguments.session_s)
+        options = WebOptions(
+            arguments.host,
+            arguments.port,
+            tuple(arguments.origin),
+            arguments.role,
+            arguments.test_cell,
+        )
+        names = tuple(spec.name for spec in SERVICES)
+        model = ConsoleModel(names, layout, time.monotonic())
+        return cls(bus, model, options, sessions, arguments.test_cell, arguments.status_period)
+
+    def setup(self) -> None:
+        self.command_publisher = self.bus.publisher(TOPICS.robot_command)
+        self.gesture_publisher = self.bus.publisher(TOPICS.gesture)
+        self.on(TOPICS.planner_state, self.on_state)
+        self.on(TOPICS.suggestion, self.on_suggestion)
+        self.on(TOPICS.gesture, self.on_gesture)
+        self.on(TOPICS.robot_command, self.on_command)
+        self.on(TOPICS.robot_feedback, self.on_feedback)
+        self.on(TOPICS.world_objects, self.on_objects)
+        self.on_liveliness(self.on_alive)
+        self.web.start()
+        log.info("console on %s", self.web.address)
+        for work, name in ((self._carry_out_controls, "controls"), (self._poll_status, "status")):
+            threading.Thread(target=work, name=f"console-{name}", daemon=True).start()
+        with contextlib.suppress(NoReply):  # no planner yet: its first state comes on the topic
+            self.on_state(self.bus.query_one(TOPICS.planner_state_query, 0.5), "")
+
+    def run(self) -> None:
+        try:
+            super().run()
+        finally:
+            self._controls.put(None)
+            self.web.stop()
+
+    def health(self) -> Health:
+        return {
+            "address": self.web.address,
+            "pages": float(self.web.pages),
+            "controls_done": float(self.controls_done),
+            "controls_refused": float(self.controls_refused),
+        }
+
+    # --- bus -> model -> pages (the service thread) -----------------------------------------
+
+    def _apply(self, updates: list[Update]) -> None:
+        self.web.broadcast(updates)
+
+    def on_state(self, state: PlannerState, key: str) -> None:
+        with self.lock:
+            self._apply(self.model.on_state(state, self.now()))
+
+    def on_suggestion(self, suggestion: Suggestion, key: str) -> None:
+        with self.lock:
+            self._apply(self.model.on_suggestion(suggestion, self.now()))
+
+    def on_gesture(self, gesture: Gesture, key: str) -> None:
+        with self.lock:
+            self._apply(self.model.on_gesture(gesture, self.now()))
+
+    def on_command(self, command: RobotCommand, key: str) -> None:
+        with self.lock:
+            self._apply(self.model.on_command(command, self.now()))
+
+    def on_feedback(self, feedback: RobotFeedback, key: str) -> None:
+        with self.lock:
+            self._apply(self.model.on_feedback(feedback, self.now()))
+
+    def on_objects(self, objects: WorldObjects, key: str) -> None:
+        with self.lock:
+            self._apply(self.model.on_objects(objects, self.now()))
+
+    def on_alive(self, alive: bool, name: str) -> None:
+        with self.lock:
+            self._apply(self.model.on_alive(name, alive, self.now()))
+
+    def on_status(self, status: ServiceStatus, key: str) -> None:
+        with self.lock:
+            self._apply(self.model.on_status(status, self.now()))
+
+    def on_note(self, text: str, key: str) -> None:
+        with self.lock:
+            self._apply(self.model.note("operator", text, self.now()))
+
+    def _snapshot(self) -> list[Update]:
+        with self.lock:
+            return self.model.snapshot()
+
+    # --- pages -> bus -----------------------------------------------------------------------
+
+    def _on_text(self, text: str, role: str, reply: Reply) -> None:
+        """A page's message (on the server's thread): checked here, done in order later."""
+        try:
+            control = parse_control(text, role, self.test_cell)
+        except ControlError as error:
+            self.controls_refused += 1
+            log.warning("refused a page's message: %s", error)
+            reply({"ok": False, "error": str(error)})
+            return
+        if control.name == "stop":
+            self._stop()  # at once, before anything queued
+        self._controls.put((control, reply))
+
+    def _stop(self) -> None:
+        self.command_publisher.put(
+            RobotCommand(id=f"console-stop-{next(self._stop_ids)}", command="stop", arm="both")
+        )
+
+    def _carry_out_controls(self) -> None:
+        while (item := self._controls.get()) is not None:
+            control, reply = item
+            try:
+                text = self._carry_out(control)
+            except (NoReply, ConsoleError) as error:
+                self.controls_refused += 1
+                reply({"ok": False, "request": control.request, "error": str(error)})
+                continue
+            self.controls_done += 1
+            self._inbox.put((self.on_note, text, "console/control"))
+            reply({"ok": True, "request": control.request, "done": text})
+
+    def _carry_out(self, control: Control) -> str:
+        """Does ``control`` (on the controls' thread); returns what was done."""
+        if control.name == "stop":
+            self.bus.query_one(TOPICS.planner_pause, QUERY_S)
+            self._stop()
+            return "stop: both arms stopped, the planner paused"
+        if control.name == "pause":
+            self.bus.query_one(TOPICS.planner_pause, QUERY_S)
+            return "planner paused"
+        if control.name == "resume":
+            self.bus.query_one(TOPICS.planner_resume, QUERY_S)
+            return "planner resumed"
+        if control.name == "restart":
+            self.bus.query_one(TOPICS.planner_restart, QUERY_S)
+            return "the task starts over"
+        if control.name == "unblock":
+            agents = [control.agent] if control.agent else self._blocked_agents()
+            if not agents:
+                raise ConsoleError("unblock: no agent is blocked")
+            for agent in agents:
+                self.bus.query_one(TOPICS.planner_unblock, QUERY_S, agent=agent)
+            return f"unblocked {', '.join(agents)}"
+        # inject (parse_control allows it only in a test cell)
+        stamp = self.now()
+        self.gesture_publisher.put(
+            Gesture(
+                label=control.label,
+                confidence=control.confidence,
+                t_start=stamp,
+                t_end=stamp,
+                wearer="operator",
+                seq=next(self._gesture_seq),
+                source="console",
+            )
+        )
+        return f"injected {control.label} ({control.confidence:.2f})"
+
+    def _blocked_agents(self) -> list[str]:
+        with self.lock:
+            state = self.model.state
+        return [] if state is None else sorted({blocked.agent for blocked in state.blocked})
+
+    def _poll_status(self) -> None:
+        while not self._stopping.wait(self.status_period_s):
+            for _, status in self.bus.query(TOPICS.status, min(0.5, self.status_period_s)):
+                if isinstance(status, ServiceStatus):
+                    self._inbox.put((self.on_status, status, "status"))
