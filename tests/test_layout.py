@@ -12,7 +12,7 @@ import tandem
 from support.router import ROOT
 from tandem.errors import TandemError
 
-SERVICE_PACKAGES = ("har", "planner", "controller", "sim", "human")
+SERVICE_PACKAGES = ("har", "planner", "controller", "sim", "human", "console")
 ENTRY_POINT = ROOT / "shared" / "cli.py"
 """The one module of the spine that may import services (lazily, per command)."""
 

@@ -96,7 +96,7 @@ def load_users(path: Path) -> dict[str, User]:
 
 
 @dataclass
-class Session:
+class Login:
     """A logged-in user until ``expires`` [s, monotonic]."""
 
     user: str
@@ -115,9 +115,9 @@ class Sessions:
     def __init__(self, users: dict[str, User], lifetime_s: float = SESSION_S) -> None:
         self.users = users
         self.lifetime_s = lifetime_s
-        self._sessions: dict[str, Session] = {}
+        self._sessions: dict[str, Login] = {}
 
-    def login(self, name: str, password: str, now: float) -> tuple[str, Session]:
+    def login(self, name: str, password: str, now: float) -> tuple[str, Login]:
         """A new session's token; raises LoginError for an unknown user or a wrong password
         (the same message for both)."""
         user = self.users.get(name)
@@ -125,10 +125,10 @@ class Sessions:
             raise LoginError("wrong user name or password")
         self._drop_expired(now)
         token = secrets.token_urlsafe(32)
-        session = self._sessions[token] = Session(user.name, user.role, now + self.lifetime_s)
+        session = self._sessions[token] = Login(user.name, user.role, now + self.lifetime_s)
         return token, session
 
-    def check(self, token: str | None, now: float) -> Session:
+    def check(self, token: str | None, now: float) -> Login:
         """The session of ``token``; raises LoginError when there is none or it expired."""
         session = self._sessions.get(token or "")
         if session is None:
