@@ -2,7 +2,8 @@
 """Sets up a local environment and runs the main jobs; needs only Python 3.11+ and pip.
 
     python3 dev.py demo    # create .venv if needed, install Tandem, run the screwing demo
-    python3 dev.py test    # the same set-up, then lint and the whole test suite
+    python3 dev.py test    # the same set-up, then lint and the whole test suite (as root,
+                           # chromium is installed with apt-get for the browser tests)
 
 Both are idempotent: the environment is (re)installed only when pyproject.toml changed, or
 files were added to or removed from the package. The install is editable in setuptools'
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -54,6 +56,22 @@ def setup() -> None:
     STAMP.write_text(wanted)
 
 
+def ensure_chromium() -> None:
+    """Installs Debian's ``chromium`` for the console's browser tests when it is missing and
+    this process may (root, with apt-get: a CI machine); otherwise those tests say why they
+    cannot run."""
+    if shutil.which("chromium") or not shutil.which("apt-get") or os.geteuid() != 0:
+        return
+    print("installing chromium for the browser tests (apt-get)", flush=True)
+    environment = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+    subprocess.run(["apt-get", "update", "-q"], check=True, env=environment)
+    subprocess.run(
+        ["apt-get", "install", "-y", "-q", "--no-install-recommends", "chromium"],
+        check=True,
+        env=environment,
+    )
+
+
 def run(*command: str) -> None:
     """Runs a command from .venv/bin; exits with its code when it fails."""
     result = subprocess.run([str(BIN / command[0]), *command[1:]], cwd=ROOT)
@@ -74,6 +92,7 @@ def main() -> None:
         run("ruff", "format", "--check", ".")
         run("mypy")
         run("tandem", "compose", "--check")
+        ensure_chromium()
         run("python", "-m", "pytest", *sys.argv[2:])
 
 

@@ -45,6 +45,7 @@ function onState(update) {
   $("elapsed").textContent = `${update.elapsed_s.toFixed(1)} s`;
   $("plan").textContent = update.plan.join(" → ") || "-";
   $("task").textContent = `task ${update.task}`;
+  setText("run", update.run || "-");
   updateGraph($("graph"), update);
 }
 
