@@ -16,7 +16,7 @@ from typing import Any
 import pytest
 
 from support.bus import await_alive, start_service, stop_services
-from support.router import Router, free_port, wait_for
+from support.router import Router, free_port, wait_for, wait_port
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
@@ -38,10 +38,13 @@ class Cell:
         self.env = dict(router.env, TANDEM_STATE_DIR=str(state))
         self.processes: dict[str, subprocess.Popen[str]] = {}
 
-    def start(self, name: str, *options: str, wait: bool = True) -> subprocess.Popen[str]:
-        """``tandem run NAME OPTIONS`` until its liveliness token shows."""
+    def start(
+        self, name: str, *options: str, wait: bool = True, key: str = ""
+    ) -> subprocess.Popen[str]:
+        """``tandem run NAME OPTIONS`` until its liveliness token shows; known to
+        :meth:`stop` as ``key`` (default: its name)."""
         process = start_service(self.env, ("-m", "tandem", "run", name, *options), quiet=True)
-        self.processes[name] = process
+        self.processes[key or name] = process
         if wait:
             await_alive(self.router, process, name, ready_s=90.0)
         return process
@@ -51,14 +54,16 @@ class Cell:
         for name in names:
             await_alive(self.router, self.processes[name], name, ready_s=120.0)
 
-    def stop(self, name: str) -> None:
-        stop_services([self.processes.pop(name)])
+    def stop(self, key: str) -> None:
+        stop_services([self.processes.pop(key)])
 
     def console(self, *options: str, port: int | None = None) -> str:
-        """Starts a console with ``options`` on ``port`` (default: a free one); returns its
-        address."""
+        """Starts a console with ``options`` on ``port`` (default: a free one), known to
+        :meth:`stop` as ``console:PORT``; returns its address."""
         port = port or free_port()
-        self.start("console", "--port", str(port), "--status-period", "0.3", *options)
+        options = ("--port", str(port), "--status-period", "0.3", *options)
+        self.start("console", *options, key=f"console:{port}")
+        wait_port(port)
         return f"http://127.0.0.1:{port}"
 
 
