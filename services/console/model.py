@@ -32,6 +32,9 @@ TIMELINE_LENGTH = 300
 """Timeline entries kept (the oldest go first)."""
 CELL_PERIOD_S = 0.2
 """The top view of the cell is sent at most this often [s]."""
+STATUS_STALE_S = 3.0
+"""A process without a liveliness token (the launcher) counts as down when its status is
+older than this [s]."""
 
 
 class ConsoleModel:
@@ -116,6 +119,7 @@ class ConsoleModel:
     def on_alive(self, name: str, alive: bool, now: float) -> list[Update]:
         """A liveliness token appeared or vanished."""
         row = self.services.setdefault(name, _unseen(name))
+        row["token"] = True
         if row["alive"] == alive:
             return []
         row["alive"] = alive
@@ -137,7 +141,19 @@ class ConsoleModel:
             health={key: value for key, value in status.health.items() if _scalar(value)},
             status_at_s=round(now - self.started, 3),
         )
+        if not row["token"]:
+            row["alive"] = True  # it answers: alive, as far as a process without a token goes
         return [{"type": "service", "service": dict(row)}]
+
+    def on_tick(self, now: float) -> list[Update]:
+        """Processes without a liveliness token whose status is stale count as down."""
+        updates = []
+        for row in self.services.values():
+            stale = now - self.started - row.get("status_at_s", -STATUS_STALE_S) > STATUS_STALE_S
+            if not row["token"] and row["alive"] and stale:
+                row["alive"] = False
+                updates.append({"type": "service", "service": dict(row)})
+        return updates
 
     def on_objects(self, objects: WorldObjects, now: float) -> list[Update]:
         """The objects of the cell, for the top view; at most every :data:`CELL_PERIOD_S`."""
@@ -265,7 +281,14 @@ def _action(action: Any) -> dict[str, Any]:
 
 
 def _unseen(name: str) -> dict[str, Any]:
-    return {"name": name, "alive": False, "known": False, "errors": 0, "last_error": ""}
+    return {
+        "name": name,
+        "alive": False,
+        "token": False,
+        "known": False,
+        "errors": 0,
+        "last_error": "",
+    }
 
 
 def _scalar(value: object) -> bool:

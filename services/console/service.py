@@ -59,6 +59,7 @@ class ConsoleService(Service):
     """Serves the operator console's page and carries out its controls."""
 
     name = "console"
+    tick_s = 0.5
 
     def __init__(
         self,
@@ -223,6 +224,10 @@ class ConsoleService(Service):
     def on_status(self, status: ServiceStatus, key: str) -> None:
         with self.lock:
             self._apply(self.model.on_status(status, self.now()))
+
+    def tick(self) -> None:
+        with self.lock:
+            self._apply(self.model.on_tick(self.now()))
 
     def on_note(self, text: str, key: str) -> None:
         with self.lock:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import msgspec
 import pytest
 
 from tandem.console.controls import parse_control
@@ -138,6 +139,15 @@ def test_services_rows_from_liveliness_and_status(model) -> None:
     assert (row["errors"], row["last_error"], row["uptime_s"]) == (3, "a: bad", 12.3)
     down = model.on_alive("planner", False, 103.0)
     assert down[0]["service"]["alive"] is False and down[1]["text"] == "down"
+    # the launcher answers its status but has no liveliness token: up while it answers
+    launcher = model.on_status(msgspec.structs.replace(status, service="launcher"), 104.0)[0][
+        "service"
+    ]
+    assert launcher["alive"] is True
+    assert model.on_tick(106.0) == []
+    assert model.on_tick(107.5)[0]["service"] | {"alive": False} == launcher | {"alive": False}
+    assert model.services["launcher"]["alive"] is False
+    assert model.services["planner"]["alive"] is False  # liveliness decides for the others
 
 
 def test_the_cell_view_is_sent_at_most_five_times_a_second(model) -> None:

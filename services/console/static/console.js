@@ -92,23 +92,34 @@ function onService(row) {
   cells[5].textContent = health.map(([key, value]) => `${key}: ${value}`).join(", ");
 }
 
+const TABLE = { x: [0.4, 1.2], y: [-0.8, 0.8] }; // the shipped cells' table [m, world frame]
+
+function toView(x, y) {
+  // the robot at the top, x forward from it (down the page), y to its left (right on the page)
+  return [200 + y * 230, 20 + x * 270];
+}
+
+function svgElement(name, attributes, parent) {
+  const node = document.createElementNS("http://www.w3.org/2000/svg", name);
+  for (const [key, value] of Object.entries(attributes)) node.setAttribute(key, value);
+  parent.appendChild(node);
+  return node;
+}
+
 function onCell(objects) {
   const svg = $("cell");
-  const NS = "http://www.w3.org/2000/svg";
   svg.replaceChildren();
-  const robot = document.createElementNS(NS, "rect");
-  Object.entries({ class: "robot", x: 185, y: 10, width: 30, height: 16 }).forEach(([k, v]) => robot.setAttribute(k, v));
-  svg.appendChild(robot);
+  const [left, top] = toView(TABLE.x[0], TABLE.y[0]);
+  const [right, bottom] = toView(TABLE.x[1], TABLE.y[1]);
+  svgElement("rect", { class: "table", x: left, y: top, width: right - left, height: bottom - top }, svg);
+  svgElement("rect", { class: "robot", x: 180, y: 8, width: 40, height: 18, rx: 4 }, svg);
+  svgElement("text", { x: 226, y: 21 }, svg).textContent = "Baxter";
+  svgElement("text", { x: 170, y: bottom + 22 }, svg).textContent = "the person";
   for (const object of objects) {
-    // x forward from the robot (down the page), y to the robot's left (right on the page)
-    const sx = 200 + object.y * 260;
-    const sy = 18 + object.x * 280;
-    const dot = document.createElementNS(NS, "circle");
-    Object.entries({ cx: sx, cy: sy, r: 7, class: object.held_by ? "held" : "" }).forEach(([k, v]) => dot.setAttribute(k, v));
-    const label = document.createElementNS(NS, "text");
-    Object.entries({ x: sx + 9, y: sy + 4 }).forEach(([k, v]) => label.setAttribute(k, v));
+    const [sx, sy] = toView(object.x, object.y);
+    svgElement("circle", { cx: sx, cy: sy, r: 6, class: object.held_by ? "held" : "" }, svg);
+    const label = svgElement("text", { x: sx + 8, y: sy + 4 }, svg);
     label.textContent = object.name + (object.held_by ? ` (${object.held_by})` : "");
-    svg.append(dot, label);
   }
 }
 
