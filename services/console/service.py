@@ -6,9 +6,9 @@ objects of the cell, liveliness and the services' status replies go to one
 page (:class:`~.web.WebServer`). A page's controls are checked (:func:`~.controls.parse_control`)
 on the server's thread and carried out in order on a thread of their own (they query the
 planner, which may take up to :data:`QUERY_S`); the status poller asks ``*/status`` every
-``--status-period`` seconds on another. A stop publishes ``stop`` for both arms at once, pauses
-the planner (so that it does not send the withdrawn step again) and publishes a second stop
-for anything sent meanwhile.
+``--status-period`` seconds on another. A stop goes ahead of them, on a thread of its own: it
+pauses the planner (so that it does not send the cancelled step again), then publishes
+``stop`` for both arms.
 """
 
 from __future__ import annotations
@@ -53,6 +53,8 @@ PORT_VARIABLE = "TANDEM_CONSOLE_PORT"
 """The environment variable that sets the default port (the tests' cells take any free one)."""
 QUERY_S = 1.0
 """How long a control waits for the planner's reply [s]."""
+STOP_PAUSE_S = 0.1
+"""How long a stop waits for the planner's pause before it goes out anyway [s]."""
 
 
 class ConsoleService(Service):
@@ -248,14 +250,29 @@ class ConsoleService(Service):
             log.warning("refused a page's message: %s", error)
             reply({"ok": False, "error": str(error)})
             return
-        if control.name == "stop":
-            self._stop()  # at once, before anything queued
+        if control.name == "stop":  # at once, ahead of any control queued
+            threading.Thread(target=self._stop_now, args=(control, reply), daemon=True).start()
+            return
         self._controls.put((control, reply))
 
-    def _stop(self) -> None:
+    def _stop_now(self, control: Control, reply: Reply) -> None:
+        """Pauses the planner, then stops both arms. In this order: the planner takes the
+        pause before the controller's report that the step was cancelled, which it would
+        otherwise answer by sending the step again. A planner that does not answer within
+        :data:`STOP_PAUSE_S` (gone, or frozen: it sends nothing either) delays the stop no
+        longer."""
+        try:
+            self.bus.query_one(TOPICS.planner_pause, STOP_PAUSE_S)
+            paused = "the planner paused"
+        except NoReply as error:
+            paused = f"the planner not paused ({error})"
         self.command_publisher.put(
             RobotCommand(id=f"console-stop-{next(self._stop_ids)}", command="stop", arm="both")
         )
+        self.controls_done += 1
+        text = f"stop: both arms stopped, {paused}"
+        self._inbox.put((self.on_note, text, "console/control"))
+        reply({"ok": True, "request": control.request, "done": text})
 
     def _carry_out_controls(self) -> None:
         while (item := self._controls.get()) is not None:
@@ -272,10 +289,6 @@ class ConsoleService(Service):
 
     def _carry_out(self, control: Control) -> str:
         """Does ``control`` (on the controls' thread); returns what was done."""
-        if control.name == "stop":
-            self.bus.query_one(TOPICS.planner_pause, QUERY_S)
-            self._stop()
-            return "stop: both arms stopped, the planner paused"
         if control.name == "pause":
             self.bus.query_one(TOPICS.planner_pause, QUERY_S)
             return "planner paused"
