@@ -37,6 +37,25 @@ def _run(arguments: argparse.Namespace) -> int:
     return run_service(find_service(arguments.service).load(), arguments.options)
 
 
+def _console(argv: list[str]) -> int:
+    """``tandem console``: ``tandem run console``; with ``--secure``, as the console of a
+    secure cell: its own credentials from the secrets directory, and the page behind a login
+    (``<secrets>/console-users.txt`` unless ``--login`` names another)."""
+    from tandem.service import run_service
+
+    secure = argparse.ArgumentParser(add_help=False)
+    _add_secure_options(secure, "join a secure cell")
+    arguments, options = secure.parse_known_args(argv)
+    if arguments.secure:
+        from tandem.security import secure_cell
+
+        cell = secure_cell(BusConfig.from_env(), Path(arguments.secrets), arguments.mtls)
+        os.environ.update(cell.environment("console"))
+        if "--login" not in options:
+            options = [*options, "--login", str(Path(arguments.secrets) / "console-users.txt")]
+    return run_service(find_service("console").load(), options)
+
+
 def task_scene(task: str) -> str:
     """The ``scene`` a task file names (a shipped task's name or a path), for
     :attr:`~tandem.services.LaunchOptions.scene`; empty when it names none or cannot be read
@@ -262,7 +281,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     run.set_defaults(handler=_run)
 
     # `tandem console ...` is `tandem run console ...` (main), listed here for the help
-    commands.add_parser("console", help="the operator console alone (`tandem console --help`)")
+    commands.add_parser(
+        "console", help="the operator console alone (`tandem console --help`; --secure)"
+    )
 
     up = commands.add_parser("up", help="start the router and every service")
     up.add_argument(
@@ -390,7 +411,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``tandem``."""
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["console"]:
-        argv = ["run", *argv]
+        try:
+            return _console(argv[1:])
+        except (TandemError, OSError) as error:
+            print(f"tandem console: {_one_line(error)}", file=sys.stderr)
+            return CONFIGURATION_EXIT
     arguments = build_parser(argv[0] if argv else None).parse_args(argv)
     try:
         return arguments.handler(arguments)

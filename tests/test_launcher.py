@@ -292,3 +292,11 @@ def test_the_task_names_the_scene_the_sim_and_the_recorder_run(tmp_path: Path) -
     assert sim == ("run", "sim", "--backend", "kinematic", "--scene", "workcell", "--headless")
     assert RECORDER.command(options) == ("run", "recorder", "--scene", "workcell")
     assert "--scene" not in find_service("sim").command(LaunchOptions())
+
+
+def test_the_cell_starts_the_console_with_the_task_and_a_login_when_secure() -> None:
+    supervisor = cell_supervisor(LaunchOptions(task="my-task.yaml"), BusConfig())
+    console = next(child for child in supervisor.services if child.name == "console")
+    assert console.argv[-4:] == ("run", "console", "--task", "my-task.yaml")
+    secure = find_service("console").command(LaunchOptions(secure=True, secrets="s"))
+    assert secure == ("run", "console", "--task", "screwing", "--login", "s/console-users.txt")

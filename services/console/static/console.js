@@ -54,6 +54,7 @@ function onEvent(update) {
   lastEvent = update.seq;
   const item = document.createElement("li");
   item.className = update.kind;
+  if (update.kind === "service") item.classList.add(update.text); // up or down
   item.dataset.seq = update.seq;
   item.dataset.shownAt = String(epochMs());
   for (const [name, text] of [["t", `${update.t.toFixed(2)} s`], ["who", update.who], ["text", update.text]]) {
