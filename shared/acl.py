@@ -107,6 +107,7 @@ PRINCIPALS: tuple[Principal, ...] = (
             TOPICS.robot_command,
             TOPICS.robot_feedback,
             TOPICS.world_objects,
+            TOPICS.human_hand,
         ),
         queries=(
             TOPICS.planner_state_query,

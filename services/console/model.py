@@ -15,6 +15,7 @@ from typing import Any
 
 from tandem.messages import (
     Gesture,
+    HumanHand,
     PlannerState,
     RobotCommand,
     RobotFeedback,
@@ -56,6 +57,7 @@ class ConsoleModel:
         self.timeline: deque[Update] = deque(maxlen=TIMELINE_LENGTH)
         self.services: dict[str, dict[str, Any]] = {name: _unseen(name) for name in services}
         self.objects: list[dict[str, Any]] = []
+        self.hand: dict[str, Any] | None = None
         self._cell_sent_at = float("-inf")
         self._commands: dict[str, RobotCommand] = {}
         self._event_seq = 0
@@ -166,10 +168,27 @@ class ConsoleModel:
             }
             for pose in objects.objects
         ]
+        return self._cell_update(now)
+
+    def on_hand(self, hand: HumanHand, now: float) -> list[Update]:
+        """The person's hand and forearm, for the top view; at most every
+        :data:`CELL_PERIOD_S` together with the objects."""
+        self.hand = {
+            "person": hand.person,
+            "x": round(hand.wrist[0], 4),
+            "y": round(hand.wrist[1], 4),
+            "elbow_x": round(hand.elbow[0], 4),
+            "elbow_y": round(hand.elbow[1], 4),
+            "grip": hand.grip,
+            "action": hand.action,
+        }
+        return self._cell_update(now)
+
+    def _cell_update(self, now: float) -> list[Update]:
         if now - self._cell_sent_at < CELL_PERIOD_S:
             return []
         self._cell_sent_at = now
-        return [{"type": "cell", "objects": self.objects}]
+        return [{"type": "cell", "objects": self.objects, "hand": self.hand}]
 
     def note(self, who: str, text: str, now: float) -> list[Update]:
         """An entry of the console's own (an operator's control) in the timeline."""
@@ -182,7 +201,7 @@ class ConsoleModel:
         updates: list[Update] = [
             {"type": "graph", "layout": None if self.layout is None else self.layout.as_dict()},
             self._state_update(),
-            {"type": "cell", "objects": self.objects},
+            {"type": "cell", "objects": self.objects, "hand": self.hand},
         ]
         updates += [{"type": "service", "service": dict(row)} for row in self.services.values()]
         updates += list(self.timeline)

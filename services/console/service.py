@@ -27,6 +27,7 @@ from tandem.bus import Bus, NoReply
 from tandem.messages import (
     TOPICS,
     Gesture,
+    HumanHand,
     PlannerState,
     RobotCommand,
     RobotFeedback,
@@ -167,6 +168,7 @@ class ConsoleService(Service):
         self.on(TOPICS.robot_command, self.on_command)
         self.on(TOPICS.robot_feedback, self.on_feedback)
         self.on(TOPICS.world_objects, self.on_objects)
+        self.on(TOPICS.human_hand, self.on_hand)
         self.on_liveliness(self.on_alive)
         self.web.start()
         log.info("console on %s", self.web.address)
@@ -218,6 +220,10 @@ class ConsoleService(Service):
     def on_objects(self, objects: WorldObjects, key: str) -> None:
         with self.lock:
             self._apply(self.model.on_objects(objects, self.now()))
+
+    def on_hand(self, hand: HumanHand, key: str) -> None:
+        with self.lock:
+            self._apply(self.model.on_hand(hand, self.now()))
 
     def on_alive(self, alive: bool, name: str) -> None:
         with self.lock:

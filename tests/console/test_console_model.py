@@ -16,6 +16,7 @@ from tandem.console.model import ConsoleModel, waiting_reason
 from tandem.console.sessions import Sessions, load_users, make_users, password_file
 from tandem.messages import (
     Gesture,
+    HumanHand,
     NextAction,
     ObjectPose,
     PlannerState,
@@ -156,6 +157,20 @@ def test_the_cell_view_is_sent_at_most_five_times_a_second(model) -> None:
     )
     sent = [bool(model.on_objects(objects, 100.0 + k * 0.05)) for k in range(10)]
     assert sent == [True, False, False, False, True, False, False, False, True, False]
+    hand = HumanHand(
+        stamp=0.0,
+        person="person-1",
+        wrist=(1.1, 0.1, 0.9, 1.0, 0.0, 0.0, 0.0),
+        elbow=(1.3, 0.15, 0.9),
+        palm_offset=0.08,
+        hand_radius=0.05,
+        forearm_radius=0.04,
+        grip="closed",
+        action="PickUp",
+    )
+    update = model.on_hand(hand, 100.65)  # with the objects, in the same period
+    assert update[0]["objects"][0]["name"] == "plate"
+    assert (update[0]["hand"]["x"], update[0]["hand"]["grip"]) == (1.1, "closed")
 
 
 def test_the_snapshot_is_json_and_holds_everything(model) -> None:

@@ -107,7 +107,7 @@ function svgElement(name, attributes, parent) {
   return node;
 }
 
-function onCell(objects) {
+function onCell(objects, hand) {
   const svg = $("cell");
   svg.replaceChildren();
   const [left, top] = toView(TABLE.x[0], TABLE.y[0]);
@@ -122,6 +122,14 @@ function onCell(objects) {
     const label = svgElement("text", { x: sx + 8, y: sy + 4 }, svg);
     label.textContent = object.name + (object.held_by ? ` (${object.held_by})` : "");
   }
+  if (hand) {
+    const [hx, hy] = toView(hand.x, hand.y);
+    const [ex, ey] = toView(hand.elbow_x, hand.elbow_y);
+    svgElement("line", { class: "forearm", x1: ex, y1: ey, x2: hx, y2: hy }, svg);
+    svgElement("circle", { class: `hand ${hand.grip}`, cx: hx, cy: hy, r: 9 }, svg);
+    const label = svgElement("text", { x: hx + 11, y: hy + 14 }, svg);
+    label.textContent = `hand, ${hand.grip}` + (hand.action ? `: ${hand.action}` : "");
+  }
 }
 
 function apply(update) {
@@ -129,7 +137,7 @@ function apply(update) {
     case "state": onState(update); break;
     case "event": onEvent(update); break;
     case "service": onService(update.service); break;
-    case "cell": onCell(update.objects); break;
+    case "cell": onCell(update.objects, update.hand); break;
     case "graph": drawGraph($("graph"), update.layout); break;
   }
 }
