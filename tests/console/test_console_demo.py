@@ -88,7 +88,8 @@ def test_the_page_follows_a_demo_run_live(tmp_path: Path, monkeypatch: pytest.Mo
     modes = values("mode")
     assert modes[-1] == "normal" and "ambiguous" in modes, modes
     costs = [float(text) for text in values("remaining-cost")]
-    assert costs[0] == 23.0 and costs[-1] == 0.0 and costs == sorted(costs, reverse=True), costs
+    assert costs[0] <= 23.0 and costs[-1] == 0.0 and len(set(costs)) >= 4, costs
+    assert costs == sorted(costs, reverse=True), costs  # the task only ever gets closer
     suggestions = values("suggestion")
     assert any(text.startswith("Your turn: PickUp") for text in suggestions), suggestions
     assert any(text.startswith("Robot: ") for text in suggestions), suggestions

@@ -41,7 +41,8 @@ function onState(update) {
   if (update.mode === undefined) return;
   setText("mode", update.paused ? `${update.mode}, paused` : update.mode);
   $("mode").className = update.mode;
-  setText("remaining-cost", update.remaining_cost < 0 ? "none" : String(update.remaining_cost));
+  const cost = update.remaining_cost;
+  setText("remaining-cost", cost < 0 ? "none" : String(Math.round(cost * 100) / 100));
   $("elapsed").textContent = `${update.elapsed_s.toFixed(1)} s`;
   $("plan").textContent = update.plan.join(" → ") || "-";
   $("task").textContent = `task ${update.task}`;
