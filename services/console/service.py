@@ -41,7 +41,7 @@ from tandem.services import DEFAULT_TASK, SERVICES
 
 from .controls import ROLES, Control, parse_control
 from .errors import ConsoleError, ControlError
-from .graph_layout import layout_task
+from .graph_layout import GraphLayout, layout_task
 from .model import ConsoleModel, Update
 from .sessions import SESSION_S, Sessions, load_users, make_users
 from .web import Reply, WebOptions, WebServer
@@ -67,14 +67,14 @@ class ConsoleService(Service):
     def __init__(
         self,
         bus: Bus,
-        model: ConsoleModel,
+        layout: GraphLayout | None,
         options: WebOptions,
         sessions: Sessions | None,
         test_cell: bool,
         status_period_s: float,
     ) -> None:
         super().__init__(bus)
-        self.model = model
+        self.model = ConsoleModel(tuple(spec.name for spec in SERVICES), layout, self.now())
         self.test_cell = test_cell
         self.status_period_s = status_period_s
         self.lock = threading.Lock()  # the model, between the service and the server threads
@@ -155,9 +155,7 @@ class ConsoleService(Service):
             arguments.role,
             arguments.test_cell,
         )
-        names = tuple(spec.name for spec in SERVICES)
-        model = ConsoleModel(names, layout, time.monotonic())
-        return cls(bus, model, options, sessions, arguments.test_cell, arguments.status_period)
+        return cls(bus, layout, options, sessions, arguments.test_cell, arguments.status_period)
 
     def setup(self) -> None:
         self.command_publisher = self.bus.publisher(TOPICS.robot_command)
