@@ -35,7 +35,7 @@ from tandem.messages import (
     Suggestion,
     WorldObjects,
 )
-from tandem.planner import TaskError, find_task, load_task
+from tandem.planner import AgentKind, TaskError, find_task, load_task
 from tandem.service import Health, Service
 from tandem.services import DEFAULT_TASK, SERVICES
 
@@ -68,6 +68,7 @@ class ConsoleService(Service):
         self,
         bus: Bus,
         layout: GraphLayout | None,
+        robots: tuple[str, ...],
         options: WebOptions,
         sessions: Sessions | None,
         test_cell: bool,
@@ -76,6 +77,7 @@ class ConsoleService(Service):
         super().__init__(bus)
         self.model = ConsoleModel(tuple(spec.name for spec in SERVICES), layout, self.now())
         self.test_cell = test_cell
+        self.robots = robots
         self.status_period_s = status_period_s
         self.lock = threading.Lock()  # the model, between the service and the server threads
         self.web = WebServer(options, sessions, self.now, self._snapshot, self._on_text)
@@ -136,11 +138,14 @@ class ConsoleService(Service):
             raise ValueError(f"--port {arguments.port}: expected 0 to 65535")
         if not arguments.session_s > 0 or not arguments.status_period > 0:
             raise ValueError("--session-s and --status-period must be positive")
+        layout: GraphLayout | None = None
+        robots: tuple[str, ...] = ()
         try:
-            layout = layout_task(load_task(find_task(arguments.task)))
+            task = load_task(find_task(arguments.task))
+            robots = tuple(a.name for a in task.agents.values() if a.kind == AgentKind.ROBOT)
+            layout = layout_task(task)
         except (TaskError, ConsoleError) as error:
-            log.warning("no graph drawn: %s", error)
-            layout = None
+            log.warning("no graph drawn, agents not checked: %s", error)
         sessions = None
         if arguments.login:
             users = Path(arguments.login)
@@ -155,7 +160,9 @@ class ConsoleService(Service):
             arguments.role,
             arguments.test_cell,
         )
-        return cls(bus, layout, options, sessions, arguments.test_cell, arguments.status_period)
+        return cls(
+            bus, layout, robots, options, sessions, arguments.test_cell, arguments.status_period
+        )
 
     def setup(self) -> None:
         self.command_publisher = self.bus.publisher(TOPICS.robot_command)
@@ -303,6 +310,9 @@ class ConsoleService(Service):
             self.bus.query_one(TOPICS.planner_restart, QUERY_S)
             return "the task starts over"
         if control.name == "unblock":
+            if control.agent and self.robots and control.agent not in self.robots:
+                known = ", ".join(self.robots)
+                raise ConsoleError(f"unblock: {control.agent!r} is no robot agent ({known})")
             agents = [control.agent] if control.agent else self._blocked_agents()
             if not agents:
                 raise ConsoleError("unblock: no agent is blocked")

@@ -228,7 +228,9 @@ def test_the_stop_button_zeroes_the_joint_velocities_within_100_ms(page: Any, bu
         )
 
 
-def test_the_controls_pause_inject_unblock_and_start_over(page: Any, bus: Bus) -> None:
+def test_the_controls_pause_inject_unblock_and_start_over(
+    page: Any, console: str, bus: Bus
+) -> None:
     gestures: list[Gesture] = []
     bus.subscribe(TOPICS.gesture, lambda gesture, key: gestures.append(gesture))
     time.sleep(0.3)
@@ -244,6 +246,10 @@ def test_the_controls_pause_inject_unblock_and_start_over(page: Any, bus: Bus) -
     assert shown(page, '#timeline li.gesture:has-text("gesture screwing (1.00) from console")')
     page.click("#unblock")  # nothing is blocked: refused, saying so
     assert shown(page, '#control-result:has-text("no agent is blocked")')
+    reply = reply_to(
+        page, page.url.split("/?")[0].rstrip("/"), '{"control": "unblock", "agent": "x"}'
+    )
+    assert reply["ok"] is False and "'x' is no robot agent (left_arm" in reply["error"], reply
     run = page.inner_text("#run")
     page.once("dialog", lambda dialog: dialog.accept())
     page.click("#restart")
