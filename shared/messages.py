@@ -161,6 +161,7 @@ class PlannerState(Message, frozen=True):
             task solved [s]; the makespan once solved.
         run: The planner run's id, part of every command id.
         paused: An operator paused the planner: no robot command goes out until resumed.
+        progress: Hyperarc name -> indices of its finished steps, for the hyperarcs under way.
     """
 
     task: str
@@ -179,6 +180,7 @@ class PlannerState(Message, frozen=True):
     elapsed_s: Seconds = 0.0
     run: str = ""
     paused: bool = False
+    progress: dict[str, tuple[int, ...]] = field(default_factory=dict)
 
 
 class Suggestion(Message, frozen=True):

@@ -224,6 +224,7 @@ class ConsoleModel:
                 "plan": list(state.plan),
                 "nodes": state.nodes,
                 "hyperarcs": state.hyperarcs,
+                "progress": {name: len(steps) for name, steps in state.progress.items()},
                 "next": [_action(action) for action in state.next],
                 "blocked": [_action(action) for action in state.blocked],
                 "elapsed_s": round(state.elapsed_s, 1),

@@ -549,6 +549,7 @@ class Cooperation:
             elapsed_s=0.0 if started is None else max(0.0, end - started),
             run=self.journal.run,
             paused=self.operator_paused,
+            progress=snapshot.progress,
         )
 
     def _log(self, what: str, outcome: Outcome) -> None:

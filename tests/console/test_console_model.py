@@ -64,14 +64,15 @@ def test_a_state_updates_the_page_and_marks_mode_changes_and_steps(model) -> Non
     assert first[0]["suggestion"] == "Robot: Approach-Point-0 (left_arm)"
     assert [(u["kind"], u["text"], u["t"]) for u in first[1:]] == [("mode", "mode normal", 0.5)]
     assert model.on_state(state(1), 101.0) == []  # not newer
+    assert model.on_state(state(2, progress={"h8": (0, 1)}), 101.5)[0]["progress"] == {"h8": 2}
     later = model.on_state(
-        state(2, mode="ambiguous", reason="pick_up fits h4 or h5", hyperarcs={"h8": "done"}), 102.0
+        state(3, mode="ambiguous", reason="pick_up fits h4 or h5", hyperarcs={"h8": "done"}), 102.0
     )
     assert [u["text"] for u in later if u["type"] == "event"] == [
         "mode ambiguous: pick_up fits h4 or h5",
         "h8 done",
     ]
-    solved = model.on_state(state(3, solved=True, remaining_cost=0.0, next=()), 103.0)
+    solved = model.on_state(state(4, solved=True, remaining_cost=0.0, next=()), 103.0)
     assert solved[0]["suggestion"] == "Task solved" and solved[0]["waiting"] == ""
     assert "task solved" in [u.get("text") for u in solved]
     # a new run (the task started over) counts from its own seq

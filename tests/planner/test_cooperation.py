@@ -119,6 +119,13 @@ def test_an_operator_pause_holds_every_robot_command_until_resumed(started) -> N
     assert instance.on_resume(6.1) == Publication()  # not paused
 
 
+def test_the_state_has_the_finished_steps_of_each_hyperarc_under_way(started) -> None:
+    instance, publication = started
+    assert publication.state is not None and publication.state.progress == {}
+    done = instance.on_feedback(finished(FIRST), 1.0)
+    assert done.state is not None and done.state.progress == {"h8": (0,)}
+
+
 def test_stops_in_flight_stop_each_command_sent(started) -> None:
     instance, _ = started
     assert instance.stops_in_flight() == (

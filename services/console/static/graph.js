@@ -1,6 +1,7 @@
 // The AND/OR graph as SVG: the console's layout (positions in [0, 1]) drawn once, then the
-// planner's labels (solved/consumed nodes, active/done/blocked hyperarcs, the plan's order
-// and the actions under way) applied on every state.
+// planner's labels (solved/consumed nodes, active/done/blocked hyperarcs, the steps finished
+// of each hyperarc under way, the plan's order and the actions under way) applied on every
+// state.
 
 const NS = "http://www.w3.org/2000/svg";
 const WIDTH = 1000;
@@ -38,11 +39,14 @@ export function drawGraph(svg, layout) {
   }
   for (const arc of layout.hyperarcs) {
     const [ax, ay] = place(arc.x, arc.y);
-    const group = element("g", { class: "arc", id: `arc-${arc.name}`, "data-arc": arc.name }, svg);
+    const group = element(
+      "g", { class: "arc", id: `arc-${arc.name}`, "data-arc": arc.name, "data-steps": arc.actions.length }, svg,
+    );
     element("title", {}, group).textContent =
       `${arc.name} (cost ${arc.cost}): ${arc.actions.join("; ")}`;
     element("circle", { cx: ax, cy: ay, r: 9 }, group);
     element("text", { x: ax + 24, y: ay + 4 }, group).textContent = `${arc.name} · ${arc.cost}`;
+    element("text", { class: "progress", x: ax + 24, y: ay - 10 }, group);
     element("text", { class: "order", x: ax - 22, y: ay + 5 }, group);
     element("text", { class: "doing", x: ax, y: ay + 24 }, group);
   }
@@ -73,6 +77,10 @@ export function updateGraph(svg, state) {
     arc.setAttribute("class", `arc ${label}`);
     arc.querySelector(".order").textContent = order.has(name) ? String(order.get(name)) : "";
     arc.querySelector(".doing").textContent = (doing.get(name) || []).join(", ");
+    const finished = (state.progress || {})[name];
+    const steps = arc.dataset.steps;
+    arc.querySelector(".progress").textContent =
+      label === "done" ? `${steps}/${steps}` : finished === undefined ? "" : `${finished}/${steps}`;
     for (const edge of svg.querySelectorAll(`g[data-arc="${CSS.escape(name)}"] .edge`)) {
       edge.setAttribute("class", `edge ${label}`);
     }
