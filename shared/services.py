@@ -100,6 +100,11 @@ def _controller_arguments(options: LaunchOptions) -> tuple[str, ...]:
     return ("--period", f"{SIM_TIME_STEP_S:g}") if options.sim_time else ()
 
 
+def _console_arguments(options: LaunchOptions) -> tuple[str, ...]:
+    login = ("--login", f"{options.secrets}/console-users.txt") if options.secure else ()
+    return ("--task", options.task, *login)
+
+
 BACKENDS = ("mujoco", "kinematic")
 
 SERVICES: tuple[ServiceSpec, ...] = (
@@ -126,6 +131,12 @@ SERVICES: tuple[ServiceSpec, ...] = (
         "AND/OR cooperation planner",
         "tandem.planner.service:PlannerService",
         _planner_arguments,
+    ),
+    ServiceSpec(
+        "console",
+        "operator console: the cell in a browser, http://127.0.0.1:8080/",
+        "tandem.console.service:ConsoleService",
+        _console_arguments,
     ),
 )
 

@@ -44,6 +44,7 @@ SOURCES: dict[str, list[tuple[str, str | None]]] = {
     ],
     "controller": [("services/controller/service.py", None)],
     "planner": [("services/planner/service.py", None), CELL_CLOCK],
+    "console": [("services/console/service.py", None), CELL_CLOCK],
     "human": [
         ("services/human/service.py", None),
         ("shared/inject.py", "inject_imu"),
@@ -206,8 +207,9 @@ def test_every_principal_has_its_own_keys_only() -> None:
         for key in set().union(*puts.values())
     }
     assert writers["cell/robot/joint_command"] == ["controller"]
-    assert writers["cell/robot/command"] == ["planner"]
-    assert writers["cell/har/gesture"] == ["har"]
+    # the console's stop; its gestures, which it sends only in a test cell (docs/console.md)
+    assert writers["cell/robot/command"] == ["console", "planner"]
+    assert writers["cell/har/gesture"] == ["console", "har"]
     assert writers["cell/wearable/*/imu"] == ["human"]
     assert acl["default_permission"] == "deny"
     assert [subject["usernames"] for subject in acl["subjects"]] == [[name] for name in NAMES]

@@ -21,8 +21,8 @@ __all__ = ["cut_to_plan"]
 
 def cut_to_plan(task_path: Path, out_path: Path) -> tuple[str, ...]:
     """Writes to ``out_path`` the task of ``task_path`` with only the hyperarcs of its
-    cheapest plan from the start (and their nodes); returns that plan. Raises a :class:`PlannerError` when the task
-    cannot be read or has no plan."""
+    cheapest plan from the start (and their nodes); returns that plan. Raises a
+    :class:`PlannerError` when the task cannot be read or has no plan."""
     plan = Planner(load_task(task_path)).state().plan
     if not plan:
         raise PlannerError(f"{task_path}: no plan to fix the order to")
