@@ -101,3 +101,23 @@ def test_unknown_action_in_the_sequence_is_refused(tmp_path: Path) -> None:
     code, _, log = run_demo(tmp_path, "--human-sequence", "PickUp,Dance", timeout_s=60)
     assert code == 2
     assert "entry 2 'Dance': not a human action of the task" in log
+
+
+@pytest.mark.slow
+def test_the_same_person_and_seed_give_the_same_run(tmp_path: Path) -> None:
+    """Under simulated time, the person's choices and motion follow from the person and the
+    seed: the gestures, the plan and the robot's commands come out the same."""
+    runs = []
+    for index in range(2):
+        code, summary, log = run_demo(
+            tmp_path / str(index), "--backend", "kinematic", "--seed", "7"
+        )
+        assert code == 0, log[-4000:]
+        runs.append(summary)
+    first, second = runs
+    for field in ("human_actions", "plan_executed", "modes"):
+        assert first[field] == second[field], field
+    assert [c["command"] for c in first["robot_commands"]] == [
+        c["command"] for c in second["robot_commands"]
+    ]
+    assert first["makespan_s"] == pytest.approx(second["makespan_s"], abs=0.5)

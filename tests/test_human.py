@@ -129,6 +129,8 @@ def test_the_person_acts_on_its_turn_in_the_planners_hyperarc_and_moves_on_once_
         "current": "Screwing",
         "acting": False,
         "person": "person-1007",
+        "misses": 0.0,
+        "insertions": 0.0,
     }
 
 

@@ -258,6 +258,7 @@ class Actor:
             self._pending = None
             self._acting = True
             self.action = action
+            self._change()  # the hand says what it does from the start
             self._steps = self._action(action, primitives)
         else:
             self._steps = self._idle()

@@ -152,9 +152,11 @@ class HumanService(Service):
         return dict(self.performer.progress())
 
     def tick(self) -> None:
-        for batch in self.performer.step(self.clock.now()):
-            for hand in batch.hands:
-                self.hand.put(hand)
+        now = self.clock.now()
+        batches = self.performer.step(now)
+        for hand in self.performer.wearable.hands_due(now):
+            self.hand.put(hand)
+        for batch in batches:
             self.imu.put(
                 ImuBatch(
                     wearer=self.wearer,

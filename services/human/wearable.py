@@ -3,7 +3,9 @@ real time.
 
 Both come from the same :class:`~tandem.human.actor.Actor` at the same instants, every
 ``1 / RATE_HZ`` s of the wearable's clock, :data:`LAG_S` behind ``now`` (the motion until then
-is planned for good, so the IMU's central differences see the motion that is published).
+is planned for good, so the IMU's central differences see the motion that is published). The
+IMU's samples come in batches of :data:`BATCH_SAMPLES`, as a wearable's radio sends them; the
+hand's poses (a tracker's) come one by one, as soon as each is due.
 """
 
 from __future__ import annotations
@@ -29,17 +31,15 @@ FORGET_S = 2.0
 
 
 class Batch(NamedTuple):
-    """Samples now due.
+    """IMU samples now due.
 
     Attributes:
         stamps: Sample times [s, wearable clock].
         acceleration: The IMU's specific force (N, 3) [m/s^2], sensor frame.
-        hands: The hand at each stamp.
     """
 
     stamps: np.ndarray
     acceleration: np.ndarray
-    hands: list[HumanHand]
 
 
 class Wearable:
@@ -61,11 +61,12 @@ class Wearable:
         self.imu = imu
         self.started = started
         begin = started if now is None else now
-        self.count = max(0, int(np.ceil((begin - started) * RATE_HZ)))  # samples before
+        self.count = max(0, int(np.ceil((begin - started) * RATE_HZ)))  # IMU samples before
+        self.hand_count = self.count  # hand poses before
 
     def due(self, now: float) -> list[Batch]:
         """The batches (of up to :data:`BATCH_SAMPLES`) whose last sample's time has come."""
-        last = int(np.floor((now - LAG_S - self.started) * RATE_HZ))
+        last = self._last(now)
         batches = []
         while last - self.count + 1 >= BATCH_SAMPLES:
             batches.append(self._batch(self.count, BATCH_SAMPLES))
@@ -73,12 +74,24 @@ class Wearable:
             self.actor.forget(self.started + self.count / RATE_HZ - FORGET_S)
         return batches
 
+    def hands_due(self, now: float) -> list[HumanHand]:
+        """The hand's poses whose time has come, each once."""
+        last = self._last(now)
+        if last < self.hand_count:
+            return []
+        stamps = np.arange(self.hand_count, last + 1) / RATE_HZ
+        self.hand_count = last + 1
+        return self._hands(stamps)
+
+    def _last(self, now: float) -> int:
+        """The index of the newest sample due at ``now`` [s]."""
+        return int(np.floor((now - LAG_S - self.started) * RATE_HZ + 1e-6))
+
     def _batch(self, first: int, count: int) -> Batch:
         stamps = (first + np.arange(count)) / RATE_HZ
         acceleration = self.imu.measure(self.actor, self.started + stamps)
-        hands = self._hands(stamps)
         self.count += count
-        return Batch(stamps, acceleration, hands)
+        return Batch(stamps, acceleration)
 
     def hand(self, now: float) -> HumanHand:
         """The hand at ``now`` [s] (the motion there must be planned: ``actor.step(now)``)."""

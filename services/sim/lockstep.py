@@ -30,11 +30,11 @@ __all__ = [
 CONTROLLER = "controller"
 PERSON = "human"
 PARTICIPANTS = (CONTROLLER, PERSON)
-PERSON_LAG_S = 0.2
+PERSON_LAG_S = 0.1
 """How far the person's newest hand pose may be behind the clock [s, cell time]. The
-simulated wearable's samples trail its clock by 30 ms and come in batches of 100 ms (5 at
-50 Hz), so its newest pose is up to 150 ms old when the next batch is due: a smaller lag
-would hold the clock for a batch that only a later time releases."""
+simulated person's poses trail its clock by 30 ms and come every 20 ms (50 Hz), so the
+newest is up to 60 ms old when the next is due (with the person's 10 ms tick); the lag
+stays well under the controller's 0.2 s staleness limit of a hand pose."""
 PARTICIPANT_TIMEOUT_S = 2.0
 """A participant silent for this long [s, wall] no longer holds the clock."""
 EPSILON_S = 1e-6  # as tandem.clock.RESOLUTION_S

@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from tandem.human import GRAVITY, RATE_HZ, Actor, CellView, Primitive, WristImu, draw_person
 from tandem.human.generation import record_session
-from tandem.human.wearable import BATCH_SAMPLES, Wearable
+from tandem.human.wearable import BATCH_SAMPLES, LAG_S, Wearable
 from tandem.messages import HumanHand, ObjectPose
 
 
@@ -59,12 +59,13 @@ def test_the_wearable_releases_imu_and_hand_samples_of_the_same_instants() -> No
     stamps = np.concatenate([batch.stamps for batch in batches])
     assert len(stamps) == len(batches) * BATCH_SAMPLES and stamps[-1] <= 1.0
     assert np.allclose(np.diff(stamps), 1.0 / RATE_HZ)
-    for batch in batches:
-        assert [hand.stamp for hand in batch.hands] == batch.stamps.tolist()
-        for hand in batch.hands:
-            again = HumanHand.decode(hand.encode())  # validates every field
-            assert again == hand and again.person == "person-1007" and again.grip == "open"
-    assert wearable.due(101.0) == []  # each sample once
+    hands = wearable.hands_due(101.0)  # the hand's poses come one by one, not in batches
+    assert [hand.stamp for hand in hands][: len(stamps)] == stamps.tolist()
+    assert len(hands) >= len(stamps) and hands[-1].stamp <= 1.0 - LAG_S + 1e-9
+    for hand in hands:
+        again = HumanHand.decode(hand.encode())  # validates every field
+        assert again == hand and again.person == "person-1007" and again.grip == "open"
+    assert wearable.due(101.0) == [] and wearable.hands_due(101.0) == []  # each sample once
 
 
 def test_screwing_strokes_follow_on_without_a_jump() -> None:

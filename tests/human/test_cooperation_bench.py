@@ -1,0 +1,45 @@
+"""``tandem bench cooperation``: who does what, and one whole run of each policy."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from tandem.human.bench import ORDERS, plan_run, run_benchmark
+from tandem.human.errors import HumanError
+
+PERSONS = range(1000, 1020)
+
+
+def test_a_person_always_makes_the_same_choices() -> None:
+    for person in PERSONS:
+        assert plan_run(person, "screwing") == plan_run(person, "screwing")
+    orders = {plan_run(person, "screwing").order for person in PERSONS}
+    assert orders == set(ORDERS["screwing"])  # the population holds both orders
+    assert any(plan_run(person, task).mistake for person in PERSONS for task in ORDERS)
+
+
+def test_unknown_tasks_and_training_persons_are_refused() -> None:
+    with pytest.raises(HumanError, match="unknown task 'dance'"):
+        plan_run(1000, "dance")
+    with pytest.raises(HumanError, match="12 is in HAR's training set"):
+        run_benchmark(range(12, 13), ("screwing",))
+
+
+@pytest.mark.slow
+def test_a_driver_first_person_completes_with_either_policy(tmp_path: Path) -> None:
+    person = next(p for p in PERSONS if plan_run(p, "screwing").order == "driver-first")
+    plot = tmp_path / "makespans.png"
+    report = run_benchmark(range(person, person + 1), ("screwing",), plot=plot, workdir=tmp_path)
+    adaptive, fixed = report["runs"]
+    for run in (adaptive, fixed):
+        assert run["completed"], run
+        assert run["plan_executed"] == ["h8", "h4", "h2", "h1"], run
+        assert run["makespan_s"] > 0 and run["realtime_factor"] > 0
+        assert 0 <= run["robot_idle_s"] < run["makespan_s"]
+        assert 0 <= run["human_idle_s"] < run["makespan_s"]
+        assert run["har_misses"] == 0 and run["stalls"] == [], run
+    assert report["completion_rate"] == 1.0 and report["baseline"]["completion_rate"] == 1.0
+    assert report["baseline_makespan_s_median"] == fixed["makespan_s"]
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
