@@ -29,10 +29,10 @@ def _await_subscriber(publisher: Publisher[Any], wait_s: float = MATCH_WAIT_S) -
     return True
 
 
-def inject_gesture(config: BusConfig, label: str, confidence: float, wearer: str) -> int:
-    """Publishes one gesture event as HAR would; returns the exit code."""
+def injected_gesture(label: str, confidence: float, wearer: str) -> Gesture:
+    """A gesture event as HAR would publish it, stamped and numbered now (not validated)."""
     now = time.time()
-    gesture = Gesture(
+    return Gesture(
         label=label,
         confidence=confidence,
         t_start=now,
@@ -41,6 +41,11 @@ def inject_gesture(config: BusConfig, label: str, confidence: float, wearer: str
         seq=time.time_ns() // 1000,
         source="inject",
     )
+
+
+def inject_gesture(config: BusConfig, label: str, confidence: float, wearer: str) -> int:
+    """Publishes one gesture event as HAR would; returns the exit code."""
+    gesture = injected_gesture(label, confidence, wearer)
     try:
         gesture.validate()
     except MessageError as error:

@@ -27,7 +27,7 @@ import numpy as np
 
 from tandem.bus import Bus
 from tandem.config import BusConfig, free_port
-from tandem.inject import inject_gesture
+from tandem.inject import injected_gesture
 from tandem.launcher import tandem_command
 from tandem.messages import TOPICS, Gesture, PlannerState
 
@@ -124,6 +124,7 @@ def run_benchmark(
     if fixed:
         report["baseline"] = _aggregate(fixed)
         report["baseline_makespan_s_median"] = report["baseline"]["makespan_s_median"]
+        report |= _paired(runs)
     if plot is not None:
         plot_makespans(runs, plot)
         report["plot"] = str(plot)
@@ -205,6 +206,7 @@ def _wrong_gesture(
     states: list[PlannerState] = []
     try:
         with Bus("cooperation-bench", config, connect_timeout_s=RUN_TIMEOUT_S) as bus:
+            gestures = bus.publisher(TOPICS.gesture)
             bus.subscribe(TOPICS.gesture, lambda gesture, key: _take(labels, gesture))
             bus.subscribe(TOPICS.planner_state, lambda state, key: states.append(state))
             while not done.wait(0.05):
@@ -212,8 +214,9 @@ def _wrong_gesture(
                 if state is None or state.solved or len(labels) < wanted:
                     continue
                 if "done" in state.hyperarcs.values():
-                    inject_gesture(config, WRONG_GESTURE, 0.9, "operator")
+                    gestures.put(injected_gesture(WRONG_GESTURE, 0.9, "operator"))
                     injected.append(time.monotonic())
+                    done.wait(0.1)  # let the sample leave before the session closes
                     return
     except Exception as error:  # the run goes on without its mistake; the report says so
         print(f"cooperation bench: no wrong gesture: {error}", file=sys.stderr)
@@ -238,6 +241,28 @@ def _aggregate(runs: list[dict[str, Any]]) -> dict[str, Any]:
         "realtime_factor": statistics.median(factors) if factors else None,
         "null_episodes": sum(len(run["null_episodes_s"]) for run in runs),
         "ambiguous_episodes": sum(len(run["ambiguous_episodes_s"]) for run in runs),
+    }
+
+
+def _paired(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The makespans of the runs that both policies completed (same person and task): the
+    fair comparison, since the medians above are over different sets of completed runs."""
+    completed = {
+        (run["person"], run["task"], run["policy"]): run["makespan_s"]
+        for run in runs
+        if run["completed"]
+    }
+    pairs = [
+        (makespan, completed[(person, task, "fixed")])
+        for (person, task, policy), makespan in completed.items()
+        if policy == "adaptive" and (person, task, "fixed") in completed
+    ]
+    return {
+        "paired_runs": len(pairs),
+        "paired_makespan_s_median": statistics.median(a for a, _ in pairs) if pairs else None,
+        "paired_baseline_makespan_s_median": (
+            statistics.median(b for _, b in pairs) if pairs else None
+        ),
     }
 
 
@@ -290,10 +315,22 @@ def format_report(report: dict[str, Any]) -> str:
     for name, block in (("adaptive", report), ("fixed-order", report.get("baseline"))):
         if block is None:
             continue
+        low, high = block["makespan_s_iqr"]
         lines.append(
             f"{name:<12} completed {block['completion_rate']:.0%} of {block['runs_count']}, "
-            f"stalls {block['stalls']}, makespan median {block['makespan_s_median']} s "
-            f"(IQR {block['makespan_s_iqr']}), realtime factor {block['realtime_factor']}"
+            f"stalls {block['stalls']}, makespan median {_number(block['makespan_s_median'])} s "
+            f"(IQR {_number(low)}-{_number(high)}), "
+            f"realtime factor {_number(block['realtime_factor'])}"
+        )
+    if "paired_runs" in report:
+        lines.append(
+            f"both completed {report['paired_runs']}: makespan median adaptive "
+            f"{_number(report['paired_makespan_s_median'])} s, fixed-order "
+            f"{_number(report['paired_baseline_makespan_s_median'])} s"
         )
     lines.append(f"wall time {report['wall_s']:.0f} s")
     return "\n".join(lines)
+
+
+def _number(value: float | None) -> str:
+    return "-" if value is None else f"{value:.1f}"
