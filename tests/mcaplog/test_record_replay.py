@@ -10,9 +10,9 @@ import signal
 import subprocess
 import time
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-from itertools import pairwise
+from itertools import groupby, pairwise
 from pathlib import Path
 
 import numpy as np
@@ -34,8 +34,19 @@ from tandem.launcher import tandem_command
 from tandem.mcaplog import RecordedMessage, read_messages
 from tandem.mcaplog.channels import decode_json, json_schema, topic_of
 from tandem.mcaplog.reader import LogReader
-from tandem.messages import TOPICS, Gesture, ImuBatch, JointState, PlannerState, ServiceStatus
-from tandem.services import SERVICES
+from tandem.messages import (
+    TOPICS,
+    Gesture,
+    ImuBatch,
+    JointState,
+    PlannerState,
+    RobotCommand,
+    RobotFeedback,
+    ServiceStatus,
+)
+from tandem.planner import find_task, load_task
+from tandem.planner.journal import Journal, task_digest
+from tandem.services import DEFAULT_TASK, SERVICES
 
 DEMO_KEYS = {
     "har/gesture",
@@ -211,33 +222,92 @@ def test_joint_states_arrive_at_their_rate(recorded_demo: RecordedDemo) -> None:
     assert [m.publish_time_ns for m in states[:5]] == [round(t * 1e9) for t in stamps[:5]]
 
 
+def fresh_journal(path: Path, run: str) -> Path:
+    """A new planner journal of the default task whose run id is ``run``: the fresh planner's
+    command ids (``<task>-<run>-<seq>``) are then those of the recorded run's."""
+    task = find_task(DEFAULT_TASK)
+    Journal.open(path, load_task(task).name, task_digest(task), run=run).close()
+    return path
+
+
+def plan_of(state: PlannerState) -> tuple[object, ...]:
+    """What a planner state says of the plan (not its counters and times)."""
+    return (state.mode, state.solved, state.plan, state.next, state.nodes, state.hyperarcs)
+
+
+def feed_back(bus: Bus, heard: Recorder, messages: list[RecordedMessage], deadline_s: float) -> int:
+    """Says the recorded run's controller feedback again, each at its recorded time after the
+    first wearable batch (as heard here), but never before the planner has sent every command
+    that had been sent before it in the recording (its cause: a command's acceptance, or a
+    stop's cancellation): the fresh HAR's latency varies by milliseconds, a controller's
+    answer to a stop takes as few. Returns how many it said."""
+    publisher = bus.publisher(TOPICS.robot_feedback)
+    first_imu = next(m for m in messages if m.key.startswith("wearable/"))
+    assert wait_for(lambda: bool(heard.messages(TOPICS.imu)), 30.0)
+    anchor = heard.arrivals(TOPICS.imu)[0][0] - first_imu.log_time_ns / 1e9
+    sent_before: set[str] = set()
+    count = 0
+    for recorded in messages:
+        if isinstance(recorded.message, RobotCommand):
+            sent_before.add(recorded.message.id)
+        if not isinstance(recorded.message, RobotFeedback):
+            continue
+        due = anchor + recorded.log_time_ns / 1e9
+        causes = set(sent_before)
+        assert wait_for(
+            lambda causes=causes, due=due: (
+                causes <= {c.id for c in heard.messages(TOPICS.robot_command)}
+                and time.monotonic() >= due
+            ),
+            max(0.0, deadline_s - time.monotonic()),
+            0.001,
+        ), sorted(causes - {c.id for c in heard.messages(TOPICS.robot_command)})
+        publisher.put(recorded.message)
+        count += 1
+    return count
+
+
 @pytest.mark.slow
-def test_a_replayed_wearable_stream_gives_the_same_gestures(
+def test_a_replayed_wearable_stream_gives_the_same_gestures_and_plan(
     recorded_demo: RecordedDemo, router: Router, tmp_path: Path
 ) -> None:
-    recorded = [m.message for m in recorded_demo.messages if isinstance(m.message, Gesture)]
-    journal = str(tmp_path / "planner.journal")
+    """The wearable stream of the recorded demo, replayed into a fresh HAR and planner (the
+    default task, the shipped model, the recorded run's id), with the controller's recorded
+    feedback said again by the test: the same gestures, the same robot commands, the same
+    sequence of plans."""
+    messages = recorded_demo.messages
+    recorded = [m.message for m in messages if isinstance(m.message, Gesture)]
+    states = [m.message for m in messages if isinstance(m.message, PlannerState)]
+    commands = [m.message for m in messages if isinstance(m.message, RobotCommand)]
+    assert len(recorded) >= 3 and len(commands) >= 2 and states[-1].solved
+    journal = fresh_journal(tmp_path / "planner.journal", states[-1].run)
     with (
         Bus("listener", router.config) as bus,
         running_service(router, "har", quiet=True),
         running_service(
-            router, "planner", *("-m", "tandem", "run", "planner", "--fresh", "--journal", journal)
+            router, "planner", *("-m", "tandem", "run", "planner"), *("--journal", str(journal))
         ),
     ):
-        heard = Recorder(bus, TOPICS.gesture, TOPICS.robot_command)
-        replay = subprocess.run(
-            [*tandem_command("replay", str(recorded_demo.path), "--keys", "wearable/**", "--json")],
-            env=router.env,
-            capture_output=True,
-            text=True,
-            timeout=120,
+        heard = Recorder(
+            bus, TOPICS.imu, TOPICS.gesture, TOPICS.robot_command, TOPICS.planner_state
         )
-        assert replay.returncode == 0, replay.stderr
-        report = json.loads(replay.stdout)
+        replay = subprocess.Popen(
+            [*tandem_command("replay", str(recorded_demo.path), "--json", "--keys", "wearable/**")],
+            env=router.env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        fed = feed_back(bus, heard, messages, time.monotonic() + 120.0)
+        out, errors = replay.communicate(timeout=60)
+        assert replay.returncode == 0, errors
+        report = json.loads(out)
         assert set(report["published"]) == {
-            m.key for m in recorded_demo.messages if m.key.startswith("wearable/")
+            m.key for m in messages if m.key.startswith("wearable/")
         }
+        assert fed == sum(isinstance(m.message, RobotFeedback) for m in messages)
         assert wait_for(lambda: len(heard.messages(TOPICS.gesture)) >= len(recorded), 5.0)
+        wait_for(lambda: any(s.solved for s in heard.messages(TOPICS.planner_state)), 5.0)
         time.sleep(0.5)
         replayed = heard.messages(TOPICS.gesture)
         assert [g.label for g in replayed] == [g.label for g in recorded]
@@ -247,9 +317,35 @@ def test_a_replayed_wearable_stream_gives_the_same_gestures(
                 abs(again.t_end - first.t_end) < 0.05 and abs(again.t_start - first.t_start) < 0.05
             )
             assert abs(again.confidence - first.confidence) < 0.05
+        # the same commands, ids included: the same events reached the planner in the same order
+        # the same commands, ids included (the same events reached the planner in the same
+        # order), from the recording's first: the demo's planner, up before the recorder, had
+        # sent the task's first robot steps already; the fresh one sends them too, again and
+        # again while no controller acknowledges them (tick), all before the recorded ones
+        sent = list({c.id: c for c in heard.messages(TOPICS.robot_command)}.values())
+        assert [(c.id, c.command, c.arm) for c in sent[len(sent) - len(commands) :]] == [
+            (c.id, c.command, c.arm) for c in commands
+        ]
+        assert sent[len(sent) - len(commands) :] == commands
+        earlier = sent[: len(sent) - len(commands)]
+        assert all(
+            int(c.id.rsplit("-", 1)[1]) < int(commands[0].id.rsplit("-", 1)[1]) for c in earlier
+        )
+        # the same plans one after the other (a state repeated unchanged counts once), the
+        # recorded ones from the recording's first
+        plans = distinct(plan_of(s) for s in states)
+        again_plans = distinct(plan_of(s) for s in heard.messages(TOPICS.planner_state))
+        assert again_plans[len(again_plans) - len(plans) :] == plans
+        again_states = heard.messages(TOPICS.planner_state)
+        assert again_states[-1].run == states[-1].run
         status = service_status(bus, "planner")
         assert status.received[bus.key(TOPICS.gesture)] == len(recorded)
     assert report["late_ms_median"] >= 0.0  # never early (its size is a figure of the docs)
+
+
+def distinct(items: Iterable[object]) -> list[object]:
+    """``items`` without runs of equal neighbours."""
+    return [item for item, _ in groupby(items)]
 
 
 @pytest.mark.slow
