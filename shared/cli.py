@@ -133,7 +133,11 @@ def _inject_imu(arguments: argparse.Namespace) -> int:
     from tandem.inject import inject_imu
 
     return inject_imu(
-        _client_config(arguments, "human"), arguments.file, arguments.rate, arguments.wearer
+        _client_config(arguments, "human"),
+        arguments.file,
+        arguments.rate,
+        arguments.wearer,
+        arguments.topic,
     )
 
 
@@ -311,8 +315,13 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     gesture.add_argument("--wearer", default="injector")
     _add_secure_options(gesture, "join a secure cell as har")
     gesture.set_defaults(handler=_inject_gesture)
-    imu = inject.add_parser("imu", help="stream an accelerometer recording")
+    imu = inject.add_parser(
+        "imu", help="stream an accelerometer recording (text, MCAP, or a ROS 2 bag's folder)"
+    )
     imu.add_argument("file")
+    imu.add_argument(
+        "--topic", help="the IMU topic of an MCAP file or ROS 2 bag (needed if it has several)"
+    )
     imu.add_argument("--rate", type=float, help="sample rate [Hz] (default: the file's)")
     imu.add_argument("--wearer", default="injector")
     _add_secure_options(imu, "join a secure cell as the wearable (human)")

@@ -56,10 +56,13 @@ def inject_gesture(config: BusConfig, label: str, confidence: float, wearer: str
     return 0
 
 
-def inject_imu(config: BusConfig, path: str, rate_hz: float | None, wearer: str) -> int:
-    """Streams a recording in real time as a wearable would; returns the exit code."""
+def inject_imu(
+    config: BusConfig, path: str, rate_hz: float | None, wearer: str, topic: str | None = None
+) -> int:
+    """Streams a recording (text, MCAP or ROS 2 bag; ``topic``: which IMU topic of the
+    latter two) in real time as a wearable would; returns the exit code."""
     try:
-        recording = read_recording(path)
+        recording = read_recording(path, topic)
     except RecordingError as error:
         print(f"tandem inject imu: {error}")
         return CONFIGURATION_EXIT

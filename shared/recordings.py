@@ -1,6 +1,7 @@
 """Wrist accelerometer recordings on disk.
 
-Two formats are read (documented in ``docs/har.md``):
+Two text formats are read here (documented in ``docs/har.md``), and the ecosystem's files by
+:mod:`tandem.mcaplog.imu` (MCAP files, ROS 2 bags):
 
 - WHARF text: three integer columns in 0..63 per line, sampled at 32 Hz, coded as
   ``a = -14.709 + code / 63 * 29.418`` [m/s^2] (Bruno, Mastrogiovanni, Sgorbissa, RO-MAN 2014).
@@ -50,9 +51,17 @@ class Recording:
         return (len(self.stamps) - 1) / float(self.stamps[-1] - self.stamps[0])
 
 
-def read_recording(path: str | Path) -> Recording:
-    """Reads a WHARF or native recording, detected from its first data line."""
+def read_recording(path: str | Path, topic: str | None = None) -> Recording:
+    """Reads a recording: an MCAP file or a ROS 2 bag's folder (its IMU ``topic``, needed
+    only when it has several; :mod:`tandem.mcaplog.imu`), else a WHARF or native text
+    recording, detected from its first data line."""
+    from tandem.mcaplog.imu import is_imu_file, read_imu_file  # it builds on Recording
+
     path = Path(path)
+    if is_imu_file(path):
+        return read_imu_file(path, topic)
+    if topic is not None:
+        raise RecordingError(f"{path}: a text recording, without topics (topic {topic!r})")
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as error:

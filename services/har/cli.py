@@ -31,7 +31,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     commands = har.add_subparsers(dest="har_command", required=True, metavar="COMMAND")
 
     training = commands.add_parser("train", help="train models from a folder per gesture")
-    training.add_argument("data", help="folder with one sub-folder of recordings per gesture")
+    training.add_argument(
+        "data", help="folder with one sub-folder of recordings (text, MCAP, ROS 2 bags) per gesture"
+    )
     training.add_argument("--out", required=True, help="model file to write (.npz)")
     _data_options(training)
     training.set_defaults(handler=_train)
@@ -41,6 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     evaluation.add_argument("data", help="folder with one sub-folder of recordings per gesture")
     evaluation.add_argument("--classes", help="comma-separated gestures (default: the models')")
     evaluation.add_argument("--json", action="store_true", help="print JSON")
+    _topic_option(evaluation)
     evaluation.set_defaults(handler=_evaluate)
 
     crossval = commands.add_parser(
@@ -93,8 +96,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     streams.set_defaults(handler=_evaluate_stream)
 
 
+def _topic_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--topic", help="the IMU topic of MCAP files and ROS 2 bags (needed if they have several)"
+    )
+
+
 def _data_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--classes", help="comma-separated gestures (default: every folder)")
+    _topic_option(parser)
     parser.add_argument("--rate", type=float, default=32.0, help="model sample rate [Hz]")
     parser.add_argument("--seed", type=int, default=0, help="seed of EM and subsets")
     parser.add_argument(
@@ -149,7 +159,9 @@ class ProgressBar:
 
 def _train(arguments: argparse.Namespace) -> int:
     try:
-        examples = load_dataset(arguments.data, _classes(arguments), ProgressBar("reading"))
+        examples = load_dataset(
+            arguments.data, _classes(arguments), ProgressBar("reading"), arguments.topic
+        )
         groups = defaultdict(list)
         wearers = defaultdict(list)
         for example in examples:
@@ -187,7 +199,10 @@ def _evaluate(arguments: argparse.Namespace) -> int:
     try:
         models = load_models(arguments.models)
         examples = load_dataset(
-            arguments.data, _classes(arguments) or list(models.labels), ProgressBar("reading")
+            arguments.data,
+            _classes(arguments) or list(models.labels),
+            ProgressBar("reading"),
+            arguments.topic,
         )
         report = evaluate(models, examples, ProgressBar("streaming"))
     except HarError as error:
@@ -199,7 +214,9 @@ def _evaluate(arguments: argparse.Namespace) -> int:
 
 def _crossval(arguments: argparse.Namespace) -> int:
     try:
-        examples = load_dataset(arguments.data, _classes(arguments), ProgressBar("reading"))
+        examples = load_dataset(
+            arguments.data, _classes(arguments), ProgressBar("reading"), arguments.topic
+        )
         config = TrainingConfig(
             rate_hz=arguments.rate, seed=arguments.seed, calibration_s=arguments.calibration
         )

@@ -1,4 +1,5 @@
-"""Labelled recordings on disk: one folder per gesture, one recording per file."""
+"""Labelled recordings on disk: one folder per gesture, one recording per file (text, MCAP)
+or per ROS 2 bag (a folder with ``metadata.yaml``)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,9 @@ from .errors import DatasetError
 
 __all__ = ["Example", "held_still", "load_dataset", "wearer_of"]
 
-RECORDING_SUFFIXES = (".txt", ".csv")
+RECORDING_SUFFIXES = (".txt", ".csv", ".mcap")
+BAG_METADATA = "metadata.yaml"
+TEXT_SUFFIXES = (".txt", ".csv")
 _WHARF_VOLUNTEER = re.compile(r"-([mf]\d+)(?:_\d+)?$")
 
 
@@ -73,14 +76,17 @@ def load_dataset(
     root: str | Path,
     classes: Sequence[str] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    topic: str | None = None,
 ) -> list[Example]:
-    """Reads every recording (``*.txt``, ``*.csv``) of the class folders of ``root``.
+    """Reads every recording (``*.txt``, ``*.csv``, ``*.mcap``, ROS 2 bags' folders) of the
+    class folders of ``root``.
 
     Args:
         root: Folder with one sub-folder per gesture; sub-folders without recordings are
             skipped (unless named in ``classes``).
         classes: The gestures to read (default: every folder holding recordings).
         progress: Called with (files read, files in all) after each file.
+        topic: The IMU topic of the MCAP files and bags (needed for those with several).
     """
     root = Path(root)
     if not root.is_dir():
@@ -106,7 +112,7 @@ def load_dataset(
     examples = []
     for count, (label, path) in enumerate(files, start=1):
         try:
-            recording = read_recording(path)
+            recording = read_recording(path, None if path.suffix in TEXT_SUFFIXES else topic)
         except RecordingError as error:
             raise DatasetError(str(error)) from error
         examples.append(Example(label, wearer_of(path, recording), path, recording))
@@ -117,5 +123,8 @@ def load_dataset(
 
 def _recordings(folder: Path) -> list[Path]:
     return sorted(
-        path for path in folder.iterdir() if path.is_file() and path.suffix in RECORDING_SUFFIXES
+        path
+        for path in folder.iterdir()
+        if (path.is_file() and path.suffix in RECORDING_SUFFIXES)
+        or (path.is_dir() and (path / BAG_METADATA).is_file())
     )
