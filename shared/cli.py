@@ -169,6 +169,20 @@ def _replay(arguments: argparse.Namespace) -> int:
     return 0
 
 
+def _foxglove(arguments: argparse.Namespace) -> int:
+    from tandem.mcaplog.live import serve
+
+    report = serve(
+        BusConfig.from_env(),
+        arguments.host,
+        arguments.port,
+        arguments.keys or [],
+        not arguments.no_foxglove,
+    )
+    print(json.dumps(report, indent=2))
+    return 0
+
+
 SERVICE_BENCHMARKS = {
     "planner": ("tandem.planner.bench", "load, plan and update times vs graph size"),
     "controller": ("tandem.controller.bench", "step time, convergence, failures vs pink"),
@@ -352,6 +366,21 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     replay.add_argument("--loop", action="store_true", help="start over at the end, until stopped")
     replay.add_argument("--json", action="store_true", help="print the report as JSON")
     replay.set_defaults(handler=_replay)
+
+    live = commands.add_parser(
+        "foxglove", help="a live Foxglove WebSocket server with the recording's channels"
+    )
+    live.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    live.add_argument("--port", type=int, default=8765, help="port (0: any free one)")
+    live.add_argument(
+        "--keys", nargs="+", metavar="PATTERN", help="key expressions to bridge (default: all)"
+    )
+    live.add_argument(
+        "--no-foxglove",
+        action="store_true",
+        help="only the bus's channels, without foxglove/transforms, scene and log",
+    )
+    live.set_defaults(handler=_foxglove)
 
     bench = commands.add_parser("bench", help="benchmarks").add_subparsers(
         dest="what", required=True, metavar="WHAT"

@@ -1,0 +1,210 @@
+"""``tandem foxglove``: a live Foxglove WebSocket server (``foxglove-sdk``) bridging the bus,
+with the channels of a recording (docs/recording.md): one per key, JSON with its message
+type's JSON Schema, and the derived ``foxglove/transforms``, ``foxglove/scene`` and
+``foxglove/log`` (protobuf).
+
+Zenoh's callbacks only stamp each sample with the wall clock and queue it (they never block);
+one thread decodes it, checks it as the bus does, and logs it on its channel and the derived
+ones (the server queues it for each subscribed client, dropping the oldest for a slow one).
+Read-only: it publishes nothing on the bus.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import signal
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import foxglove
+
+from tandem.bus import Bus
+from tandem.config import BusConfig
+from tandem.mcaplog.channels import (
+    MESSAGE_ENCODING,
+    SCHEMA_ENCODING,
+    KeyFilter,
+    encode_json,
+    json_schema,
+    published_topics,
+    topic_of,
+)
+from tandem.mcaplog.foxglove import ENCODING as FOXGLOVE_ENCODING
+from tandem.mcaplog.foxglove import (
+    LOG,
+    SCENE,
+    SCHEMAS,
+    TRANSFORMS,
+    DerivedMessage,
+    FoxgloveChannels,
+)
+from tandem.messages import SCHEMA_VERSION
+from tandem.schema import Message, MessageError
+
+DEFAULT_PORT = 8765
+"""Foxglove's default WebSocket port."""
+SERVER_NAME = "tandem"
+DERIVED_SCHEMAS = {
+    TRANSFORMS: "foxglove.FrameTransforms",
+    SCENE: "foxglove.SceneUpdate",
+    LOG: "foxglove.Log",
+}
+"""The derived channels and their schemas' names."""
+
+log = logging.getLogger("tandem.mcaplog.live")
+
+Sample = tuple[int, str, bytes]
+"""(log time [ns, Unix epoch], relative key, payload)."""
+
+
+class FoxgloveBridge:
+    """Logs what the bus says on the channels of a ``foxglove`` context.
+
+    Args:
+        context: The context the server sends from.
+        patterns: Key expressions relative to the prefix (all keys when empty).
+        derived: Where the Foxglove channels come from (none without).
+    """
+
+    def __init__(
+        self,
+        context: foxglove.Context,
+        patterns: Sequence[str] = (),
+        derived: FoxgloveChannels | None = None,
+    ) -> None:
+        self.context = context
+        self.filter = KeyFilter(patterns)
+        self.derived = derived
+        self.logged: dict[str, int] = {}
+        self.invalid: dict[str, int] = {}
+        self.last_invalid = ""
+        self._channels: dict[str, foxglove.Channel] = {}
+        self._queue: queue.SimpleQueue[Sample | None] = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._run, name="foxglove-bridge", daemon=True)
+
+    def start(self, bus: Bus) -> None:
+        """Advertises the channels known beforehand (the selected keys without parameters,
+        and the derived ones), so that a client can subscribe before their first message;
+        starts the worker, then listens to the bus."""
+        for topic in published_topics():
+            if "{" not in topic.key and self.filter.selects(topic.key):
+                self._channel(topic.key, topic.message)
+        if self.derived is not None:
+            for name, schema in DERIVED_SCHEMAS.items():
+                self._derived_channel(DerivedMessage(name, schema, b""))
+        self._thread.start()
+        put, clock = self._queue.put, time.time_ns
+        selects = self.filter.selects
+        patterns = self.filter.patterns or ("**",)
+
+        def on_sample(key: str, payload: bytes) -> None:
+            if selects(key):  # overlapping patterns: each key once, by the first
+                put((clock(), key, payload))
+
+        bus.tap(patterns[0] if len(patterns) == 1 else "**", on_sample)
+
+    def stop(self) -> None:
+        """Logs what is still queued, then stops the worker (after the bus is closed)."""
+        self._queue.put(None)
+        self._thread.join()
+
+    def add(self, key: str, payload: bytes, log_time_ns: int) -> bool:
+        """Logs one bus message and what the Foxglove channels derive from it; returns whether
+        it was logged (a key of no published topic, or a payload its type rejects, is not)."""
+        found = topic_of(key)
+        if found is None:
+            return False
+        message_type = found[0].message
+        try:
+            message = message_type.decode(payload)
+        except MessageError as error:
+            self.invalid[key] = self.invalid.get(key, 0) + 1
+            self.last_invalid = f"{key}: {error}"
+            return False
+        self._channel(key, message_type).log(encode_json(message), log_time=log_time_ns)
+        self.logged[key] = self.logged.get(key, 0) + 1
+        if self.derived is not None:
+            for derived in self.derived.derive(message, log_time_ns):
+                self._derived_channel(derived).log(derived.data, log_time=log_time_ns)
+        return True
+
+    def _channel(self, key: str, message_type: type[Message]) -> foxglove.Channel:
+        channel = self._channels.get(key)
+        if channel is None:
+            schema = foxglove.Schema(
+                name=message_type.__name__,
+                encoding=SCHEMA_ENCODING,
+                data=json_schema(message_type),
+            )
+            channel = self._channels[key] = foxglove.Channel(
+                key,
+                schema=schema,
+                message_encoding=MESSAGE_ENCODING,
+                context=self.context,
+                metadata={"schema_version": str(SCHEMA_VERSION)},
+            )
+        return channel
+
+    def _derived_channel(self, derived: DerivedMessage) -> foxglove.Channel:
+        channel = self._channels.get(derived.topic)
+        if channel is None:
+            schema = foxglove.Schema(
+                name=derived.schema, encoding=FOXGLOVE_ENCODING, data=SCHEMAS[derived.schema]
+            )
+            channel = self._channels[derived.topic] = foxglove.Channel(
+                derived.topic,
+                schema=schema,
+                message_encoding=FOXGLOVE_ENCODING,
+                context=self.context,
+            )
+        return channel
+
+    def _run(self) -> None:
+        get = self._queue.get
+        while True:
+            sample = get()
+            if sample is None:
+                return
+            try:
+                self.add(sample[1], sample[2], sample[0])
+            except Exception:  # one bad message must not end the bridge
+                log.exception("bridging %s failed", sample[1])
+
+
+def serve(
+    config: BusConfig,
+    host: str,
+    port: int,
+    patterns: Sequence[str],
+    derived: bool = True,
+) -> dict[str, Any]:
+    """Serves the bus to Foxglove clients on ``host``:``port`` until SIGINT or SIGTERM;
+    returns what it bridged."""
+    KeyFilter(patterns)  # bad patterns are refused before anything starts
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    context = foxglove.Context()
+    bridge = FoxgloveBridge(context, patterns, FoxgloveChannels() if derived else None)
+    server = foxglove.start_server(name=SERVER_NAME, host=host, port=port, context=context)
+    started = time.monotonic()
+    bus = Bus("foxglove", config)
+    try:
+        bridge.start(bus)
+        selected = " ".join(patterns) or "**"
+        print(f"bridging {selected} on ws://{host}:{server.port}", file=sys.stderr, flush=True)
+        stop.wait()
+    finally:
+        bus.close()
+        bridge.stop()
+        server.stop()
+    return {
+        "wall_s": time.monotonic() - started,
+        "logged": dict(sorted(bridge.logged.items())),
+        "invalid": bridge.invalid,
+        "last_invalid": bridge.last_invalid,
+    }
