@@ -7,6 +7,8 @@ well-known schemas (protobuf, from ``foxglove-schemas-protobuf``):
   and of the person's wrist of ``world/human_hand`` (``<person>/wrist``);
 - ``foxglove/scene`` (``foxglove.SceneUpdate``): the person's hand, a sphere, and forearm, a
   capsule (a cylinder and two spheres), from ``world/human_hand``;
+- ``foxglove/robot`` (``foxglove.SceneUpdate``): Baxter's links with their meshes embedded
+  (:mod:`tandem.mcaplog.robotscene`), once, with the first joint state;
 - ``foxglove/log`` (``foxglove.Log``): each gesture, each mode change of the planner and each
   robot command, as a log entry.
 
@@ -28,6 +30,7 @@ from google.protobuf.descriptor import Descriptor, FileDescriptor
 from google.protobuf.descriptor_pb2 import FileDescriptorSet
 
 from tandem.baxter import urdf_path
+from tandem.mcaplog.robotscene import ROBOT, robot_scene
 from tandem.messages import (
     Gesture,
     HumanHand,
@@ -120,11 +123,15 @@ class FoxgloveChannels:
 
     def __init__(self) -> None:
         self.baxter = BaxterLinks()
+        self.robot = DerivedMessage(ROBOT, SceneUpdate.DESCRIPTOR.full_name, robot_scene())
+        """Baxter's links with their meshes (``foxglove/robot``), built now: 2 s."""
         self._last_transforms_ns: int | None = None
+        self._robot_sent = False
         self._mode = "normal"
 
     def derive(self, message: Message, log_time_ns: int) -> list[DerivedMessage]:
-        """The Foxglove messages one bus message gives (often none)."""
+        """The Foxglove messages one bus message gives (often none); the first joint state
+        gives Baxter's links with their meshes too."""
         if isinstance(message, JointState):
             period_ns = 1e9 / TRANSFORM_RATE_HZ
             last = self._last_transforms_ns
@@ -135,7 +142,11 @@ class FoxgloveChannels:
                 (name, pose.translation, pin.Quaternion(pose.rotation))
                 for name, pose in self.baxter.poses(message)
             ]
-            return [self._transforms(poses, log_time_ns)]
+            transforms = self._transforms(poses, log_time_ns)
+            if self._robot_sent:
+                return [transforms]
+            self._robot_sent = True
+            return [transforms, self.robot]
         if isinstance(message, WorldObjects):
             objects = [
                 (o.name, np.array(o.position), pin.Quaternion(*o.orientation))

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import foxglove
+from foxglove.websocket import ChannelView, Client, ServerListener
 
 from tandem.bus import Bus
 from tandem.config import BusConfig
@@ -42,6 +43,7 @@ from tandem.mcaplog.foxglove import (
     DerivedMessage,
     FoxgloveChannels,
 )
+from tandem.mcaplog.robotscene import ROBOT
 from tandem.messages import SCHEMA_VERSION
 from tandem.schema import Message, MessageError
 
@@ -51,6 +53,7 @@ SERVER_NAME = "tandem"
 DERIVED_SCHEMAS = {
     TRANSFORMS: "foxglove.FrameTransforms",
     SCENE: "foxglove.SceneUpdate",
+    ROBOT: "foxglove.SceneUpdate",
     LOG: "foxglove.Log",
 }
 """The derived channels and their schemas' names."""
@@ -83,7 +86,7 @@ class FoxgloveBridge:
         self.invalid: dict[str, int] = {}
         self.last_invalid = ""
         self._channels: dict[str, foxglove.Channel] = {}
-        self._queue: queue.SimpleQueue[Sample | None] = queue.SimpleQueue()
+        self._queue: queue.SimpleQueue[Sample | str | None] = queue.SimpleQueue()
         self._thread = threading.Thread(target=self._run, name="foxglove-bridge", daemon=True)
 
     def start(self, bus: Bus) -> None:
@@ -163,6 +166,10 @@ class FoxgloveBridge:
             )
         return channel
 
+    def send_robot(self) -> None:
+        """Logs Baxter's links again (on the worker thread): for a client that subscribed."""
+        self._queue.put(ROBOT)
+
     def _run(self) -> None:
         get = self._queue.get
         while True:
@@ -170,9 +177,28 @@ class FoxgloveBridge:
             if sample is None:
                 return
             try:
-                self.add(sample[1], sample[2], sample[0])
+                if isinstance(sample, str):
+                    if self.derived is not None:
+                        robot = self.derived.robot
+                        self._derived_channel(robot).log(robot.data, log_time=time.time_ns())
+                else:
+                    self.add(sample[1], sample[2], sample[0])
             except Exception:  # one bad message must not end the bridge
-                log.exception("bridging %s failed", sample[1])
+                log.exception(
+                    "bridging %s failed", sample if isinstance(sample, str) else sample[1]
+                )
+
+
+class RobotForNewcomers(ServerListener):
+    """Has Baxter's links logged again whenever a client subscribes to them, as a recording
+    has them from its start (called on a server thread)."""
+
+    def __init__(self, bridge: FoxgloveBridge) -> None:
+        self.bridge = bridge
+
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
+        if channel.topic == ROBOT:
+            self.bridge.send_robot()
 
 
 def serve(
@@ -190,7 +216,13 @@ def serve(
         signal.signal(signum, lambda *_: stop.set())
     context = foxglove.Context()
     bridge = FoxgloveBridge(context, patterns, FoxgloveChannels() if derived else None)
-    server = foxglove.start_server(name=SERVER_NAME, host=host, port=port, context=context)
+    server = foxglove.start_server(
+        name=SERVER_NAME,
+        host=host,
+        port=port,
+        context=context,
+        server_listener=RobotForNewcomers(bridge),
+    )
     started = time.monotonic()
     bus = Bus("foxglove", config)
     try:

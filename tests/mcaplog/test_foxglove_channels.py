@@ -3,15 +3,18 @@ Pinocchio, the objects and the person's wrist as frames, events as log entries."
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
-from tandem.baxter import ARM_JOINTS
+from tandem.baxter import ARM_JOINTS, package_dir, urdf_path
 from tandem.controller.model import RobotModel
 from tandem.mcaplog.foxglove import LOG, SCENE, TRANSFORMS, FoxgloveChannels
+from tandem.mcaplog.robotscene import COLLADA, ROBOT
 from tandem.messages import (
     Gesture,
     HumanHand,
@@ -55,7 +58,8 @@ def frames(data: bytes) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 def test_baxter_links_are_where_the_controller_model_puts_them() -> None:
     channels = FoxgloveChannels()
     q = np.random.default_rng(3).uniform(-0.8, 0.8, len(JOINTS))
-    [derived] = channels.derive(state(1.0, q), 1000 * MS)
+    derived, robot = channels.derive(state(1.0, q), 1000 * MS)
+    assert robot == channels.robot and robot.topic == ROBOT  # with the first state only
     assert derived.topic == TRANSFORMS and derived.schema == "foxglove.FrameTransforms"
     links = frames(derived.data)
     assert len(links) == 57 and "left_gripper" in links and "pedestal" in links
@@ -121,3 +125,51 @@ def test_gestures_modes_and_commands_are_log_entries() -> None:
         ("planner", Log.INFO, "grasp left plate"),
     ]
     assert [e.timestamp.ToNanoseconds() for e in entries] == [10 * MS, 12 * MS, 14 * MS]
+
+
+def test_baxter_meshes_are_embedded_where_pinocchio_puts_them() -> None:
+    """Every visual geometry of the URDF, in its link's frame: composed with the link's pose
+    of ``foxglove/transforms``, where Pinocchio's visual model puts it; the meshes' bytes are
+    their files'."""
+    channels = FoxgloveChannels()
+    q = np.random.default_rng(5).uniform(-0.8, 0.8, len(JOINTS))
+    transforms, robot = channels.derive(state(1.0, q), 1000 * MS)
+    assert robot.schema == "foxglove.SceneUpdate"
+    links = frames(transforms.data)
+    scene = SceneUpdate.FromString(robot.data)
+    model = pin.buildModelFromUrdf(str(urdf_path()))
+    visual = pin.buildGeomFromUrdf(
+        model, str(urdf_path()), pin.GeometryType.VISUAL, package_dirs=[str(package_dir())]
+    )
+    configuration = pin.neutral(model)
+    for name, value in zip(JOINTS, q, strict=True):
+        configuration[model.joints[model.getJointId(name)].idx_q] = value
+    data, placements = model.createData(), visual.createData()
+    pin.updateGeometryPlacements(model, data, visual, placements, configuration)
+    entities = {entity.id: entity for entity in scene.entities}
+    meshes = 0
+    for index, geometry in enumerate(visual.geometryObjects):
+        link = model.frames[geometry.parentFrame].name
+        entity = entities[f"baxter/{link}"]
+        assert entity.frame_id == link and entity.frame_locked
+        translation, quaternion = links[link]
+        world_link = pin.SE3(pin.Quaternion(quaternion).toRotationMatrix(), translation)
+        if Path(geometry.meshPath).is_file():
+            mesh = Path(geometry.meshPath).read_bytes()
+            candidates = [m for m in entity.models if m.data == mesh]
+            assert candidates and {m.media_type for m in candidates} == {COLLADA}, link
+            meshes += 1
+        else:
+            candidates = [*entity.cubes, *entity.cylinders, *entity.spheres]
+        expected = placements.oMg[index].homogeneous
+        assert any(
+            np.allclose((world_link * in_link(c.pose)).homogeneous, expected, atol=1e-9)
+            for c in candidates
+        ), link
+    assert meshes == 28 and len(scene.entities) == 38
+
+
+def in_link(pose: object) -> pin.SE3:
+    """A primitive's pose (a ``foxglove.Pose``) as a placement."""
+    o, p = pose.orientation, pose.position  # type: ignore[attr-defined]
+    return pin.SE3(pin.Quaternion(o.w, o.x, o.y, o.z).toRotationMatrix(), np.array([p.x, p.y, p.z]))

@@ -31,7 +31,13 @@ SUBPROTOCOL = "foxglove.sdk.v1"
 """What foxglove-sdk 0.30 speaks: the successor of ``foxglove.websocket.v1``, the same
 frames; Foxglove opens it as a "Foxglove WebSocket" connection."""
 MESSAGE_DATA = 0x01
-WANTED = ("robot/joint_state", "har/gesture", "foxglove/transforms", "foxglove/log")
+WANTED = (
+    "robot/joint_state",
+    "har/gesture",
+    "foxglove/transforms",
+    "foxglove/log",
+    "foxglove/robot",
+)
 
 
 @pytest.fixture
@@ -121,7 +127,7 @@ def test_a_foxglove_client_receives_joint_states_and_gestures(router: Router, br
             *("-m", "tandem", "run", "sim", "--backend", "kinematic", "--headless"),
             quiet=True,
         ),  # fmt: skip
-        connect(bridge, subprotocols=[SUBPROTOCOL], open_timeout=10) as connection,  # type: ignore[list-item]
+        connect(bridge, subprotocols=[SUBPROTOCOL], open_timeout=10, max_size=2**26) as connection,  # type: ignore[list-item]
     ):
         assert connection.subprotocol == SUBPROTOCOL
         client = Client(connection)
@@ -162,3 +168,8 @@ def test_a_foxglove_client_receives_joint_states_and_gestures(router: Router, br
     frames = {t.child_frame_id for message in links for t in message.transforms}
     assert {"left_gripper", "right_gripper", "torso"} <= frames
     assert len(links) > 50  # 50 a second at most, of Baxter's links, and the objects'
+    # Baxter's links with their meshes: on subscribing, and with the first joint state if
+    # that came later
+    scene_class = protobuf_class(client.channel("foxglove/robot"))
+    [robot, *_] = [scene_class.FromString(data) for _, data in client.received["foxglove/robot"]]
+    assert len(robot.entities) == 38 and sum(len(e.models) for e in robot.entities) == 28

@@ -400,6 +400,7 @@ def test_the_foxglove_channels_decode_with_their_schemas(recorded_demo: Recorded
     transforms: list[tuple[int, ProtobufMessage]] = []
     logs: list[ProtobufMessage] = []
     hands: list[str] = []
+    robots: list[ProtobufMessage] = []
     states: list[tuple[int, JointState]] = []
     with recorded_demo.path.open("rb") as stream:
         for schema, channel, message in make_reader(stream).iter_messages():
@@ -413,6 +414,9 @@ def test_the_foxglove_channels_decode_with_their_schemas(recorded_demo: Recorded
             if channel.topic == "foxglove/transforms":
                 assert schema.name == "foxglove.FrameTransforms"
                 transforms.append((message.log_time, decoded))
+            elif channel.topic == "foxglove/robot":
+                assert schema.name == "foxglove.SceneUpdate"
+                robots.append(decoded)
             elif channel.topic == "foxglove/scene":
                 assert schema.name == "foxglove.SceneUpdate"
                 [entity] = decoded.entities  # type: ignore[attr-defined]
@@ -420,6 +424,10 @@ def test_the_foxglove_channels_decode_with_their_schemas(recorded_demo: Recorded
             else:
                 assert (channel.topic, schema.name) == ("foxglove/log", "foxglove.Log")
                 logs.append(decoded)
+    # Baxter's links with their meshes, once
+    [robot] = robots
+    entities = robot.entities  # type: ignore[attr-defined]
+    assert len(entities) == 38 and sum(len(entity.models) for entity in entities) == 28
     # the person's hand with every pose of it
     poses = [m for m in recorded_demo.messages if m.key == "world/human_hand"]
     assert len(hands) == len(poses) and set(hands) == {f"{poses[0].message.person}/hand"}  # type: ignore[attr-defined]
