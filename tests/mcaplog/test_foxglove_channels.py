@@ -3,6 +3,7 @@ Pinocchio, the objects and the person's wrist as frames, events as log entries."
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
 from tandem.baxter import ARM_JOINTS, package_dir, urdf_path
 from tandem.controller.model import RobotModel
+from tandem.mcaplog.channels import published_topics
 from tandem.mcaplog.foxglove import LOG, SCENE, TRANSFORMS, FoxgloveChannels
 from tandem.mcaplog.robotscene import COLLADA, ROBOT
 from tandem.messages import (
@@ -24,6 +26,7 @@ from tandem.messages import (
     RobotCommand,
     WorldObjects,
 )
+from tandem.sim.kinematics import ARM_JOINT_NAMES
 
 JOINTS = ARM_JOINTS["left"] + ARM_JOINTS["right"]
 MS = 1_000_000
@@ -173,3 +176,25 @@ def in_link(pose: object) -> pin.SE3:
     """A primitive's pose (a ``foxglove.Pose``) as a placement."""
     o, p = pose.orientation, pose.position  # type: ignore[attr-defined]
     return pin.SE3(pin.Quaternion(o.w, o.x, o.y, o.z).toRotationMatrix(), np.array([p.x, p.y, p.z]))
+
+
+def test_the_layout_shows_channels_that_exist() -> None:
+    """docs/foxglove-layout.json names only channels a recording (and the live bridge) has,
+    and its joint plots label each position by the joint the backends put there."""
+    layout = json.loads((Path(__file__).parents[2] / "docs" / "foxglove-layout.json").read_text())
+    panels = layout["configById"]
+    derived = {TRANSFORMS, SCENE, LOG, ROBOT}
+    keys = {topic.key for topic in published_topics()}
+    named = set(panels["3D!cell"]["topics"])
+    named.add(panels["RawMessages!planner"]["topicPath"])
+    named.add(panels["RosOut!events"]["topicToRender"])
+    for plot in ("Plot!left", "Plot!right"):
+        for path in panels[plot]["paths"]:
+            topic, _, field = path["value"].partition(".")
+            named.add(topic)
+            index = int(field.removeprefix("positions[").removesuffix("]"))
+            assert ARM_JOINT_NAMES[index] == path["label"]
+    assert named <= keys | derived and {ROBOT, SCENE, LOG, "planner/state"} <= named
+    # every panel is placed
+    placed = json.dumps(layout["layout"])
+    assert all(f'"{panel}"' in placed for panel in panels)
