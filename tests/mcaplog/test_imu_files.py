@@ -24,6 +24,8 @@ from tandem.cli import main
 from tandem.errors import CONFIGURATION_EXIT
 from tandem.har.dataset import load_dataset
 from tandem.har.defaults import DEFAULT_MODELS
+from tandem.har.modelfile import load_models
+from tandem.har.synthetic import ASSEMBLY_GESTURES, Person, generate
 from tandem.human.streams import Stream, record_stream
 from tandem.launcher import tandem_command
 from tandem.mcaplog.writer import LogWriter
@@ -65,19 +67,20 @@ def write_bag(
     topic: str = "/wrist/imu",
     storage: StoragePlugin = StoragePlugin.SQLITE3,
     extra: tuple[str, ...] = (),
+    epoch_s: float = EPOCH_S,
 ) -> Path:
     """A ROS 2 bag of ``recording`` on ``topic``, one message a sample, stamped on a ROS
-    clock (:data:`EPOCH_S` on) and logged one period after the other; ``extra`` topics carry
-    the same samples."""
+    clock (``epoch_s`` on) and logged one period after the other; ``extra`` topics carry the
+    same samples."""
     with BagWriter(path, version=8, storage_plugin=storage) as writer:
         connections = [
             writer.add_connection(name, ROS_IMU, typestore=TYPESTORE) for name in (topic, *extra)
         ]
-        start_ns, period_ns = round((EPOCH_S + recording.stamps[0]) * 1e9), 1e9 / recording.rate_hz
+        start_ns, period_ns = round((epoch_s + recording.stamps[0]) * 1e9), 1e9 / recording.rate_hz
         for index, (stamp, acceleration) in enumerate(
             zip(recording.stamps, recording.acceleration, strict=True)
         ):
-            data = TYPESTORE.serialize_cdr(ros_imu(EPOCH_S + stamp, acceleration), ROS_IMU)
+            data = TYPESTORE.serialize_cdr(ros_imu(epoch_s + stamp, acceleration), ROS_IMU)
             for connection in connections:  # received one period after the other
                 writer.write(connection, start_ns + round(index * period_ns), data)
     return path
@@ -341,6 +344,42 @@ def test_har_evaluate_reads_mcap_files_and_bags(
         reports[kind] = json.loads(capsys.readouterr().out)
     assert reports["ros"]["accuracy"] == reports["text"]["accuracy"] == 1.0
     assert texts.keys() == {"pick_up", "put_down", "screwing"}
+
+
+@pytest.mark.slow
+def test_har_train_reads_mcap_files_and_bags(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Four recordings per gesture of the synthetic generator (each the gesture alone), as
+    text files, and the same samples as ROS 2 bags and Tandem recordings: ``tandem har
+    train`` gives the same models from either folder."""
+    for label in ASSEMBLY_GESTURES:
+        for seed in range(4):
+            generated = generate(label, 40.0, seed, person=Person.sample(seed))
+            # no t_start, t_end: an MCAP file or a bag holds no span; the whole is the gesture
+            recording = Recording(generated.stamps, generated.acceleration, {"wearer": f"s{seed}"})
+            text = tmp_path / "text" / label / f"{seed}.csv"
+            text.parent.mkdir(parents=True, exist_ok=True)
+            write_native(text, recording)
+            samples = read_recording(text)  # as rounded in the text file
+            folder = tmp_path / "ros" / label
+            folder.mkdir(parents=True, exist_ok=True)
+            if seed % 2:
+                write_bag(folder / f"{seed}-bag", samples, epoch_s=0.0)  # in the same order
+            else:
+                tandem_recording(folder / f"{seed}.mcap", samples, f"s{seed}")
+    models = {}
+    for kind in ("text", "ros"):
+        out = tmp_path / f"{kind}.npz"
+        assert main(["har", "train", str(tmp_path / kind), "--out", str(out)]) == 0
+        models[kind] = load_models(out)
+    capsys.readouterr()
+    assert models["ros"].labels == models["text"].labels == tuple(sorted(ASSEMBLY_GESTURES))
+    for ros, text in zip(models["ros"].models, models["text"].models, strict=True):
+        assert ros.components == text.components
+        assert np.allclose(ros.mean, text.mean, rtol=1e-6, atol=1e-9), ros.label
+        assert np.allclose(ros.covariance, text.covariance, rtol=1e-6, atol=1e-9), ros.label
+        assert np.isclose(ros.threshold, text.threshold, rtol=1e-6), ros.label
 
 
 @pytest.mark.slow
