@@ -26,6 +26,7 @@ from tandem.bus import Bus
 from tandem.config import BusConfig
 from tandem.mcaplog.channels import KeyFilter, topic_of
 from tandem.mcaplog.foxglove import FoxgloveChannels
+from tandem.mcaplog.robotscene import robot_scene
 from tandem.mcaplog.writer import CHUNK_SIZE, LogWriter
 from tandem.messages import TOPICS, ServiceStatus
 
@@ -164,6 +165,8 @@ def record(
     """Records until SIGINT or SIGTERM, or for ``duration_s`` [s], with the Foxglove
     channels unless not ``foxglove``; returns the report."""
     KeyFilter(patterns)  # bad patterns are refused before the bus is opened
+    if foxglove:
+        robot_scene()  # Baxter's meshes (2 s) before the bus opens, not while the cell talks
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())

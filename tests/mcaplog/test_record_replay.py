@@ -14,6 +14,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from itertools import groupby, pairwise
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -96,13 +97,15 @@ class RecordedDemo:
     summary: dict
     before: dict[str, int]
     after: dict[str, int]
+    after_ns: int
+    """When the test asked for the ``after`` counters [ns, Unix epoch: the log times' clock]."""
     messages: list[RecordedMessage]
 
 
 @pytest.fixture(scope="module")
 def recorded_demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RecordedDemo]:
-    """``tandem up`` (kinematic), ``tandem record`` on it, then ``tandem demo`` joining it;
-    the recorder is stopped (SIGINT) once the demo is over."""
+    """``tandem record``, then ``tandem up`` (kinematic) under it, then ``tandem demo``
+    joining the cell; the recorder is stopped (SIGINT) once the demo is over."""
     directory = tmp_path_factory.mktemp("recorded-demo")
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     prefix = f"rec{os.getpid()}"
@@ -115,6 +118,18 @@ def recorded_demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Recorded
         PYTHONUNBUFFERED="1",
     )
     config = BusConfig(connect=(endpoint,), listen=(), prefix=prefix)
+    path = directory / "demo.mcap"
+    # the recorder first, waiting for the router: the planner sends the task's first robot
+    # steps as soon as it is up, and the recording is to hold them
+    errors = path.with_suffix(".stderr")
+    recorder = subprocess.Popen(
+        [*tandem_command("record", str(path), "--json")],
+        env=env,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=errors.open("w"),
+        text=True,
+    )
     cell_log = (directory / "cell.log").open("w")
     cell = subprocess.Popen(
         tandem_command("up", "--backend", "kinematic", "--headless", "--fresh"),
@@ -124,11 +139,10 @@ def recorded_demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Recorded
         stderr=subprocess.STDOUT,
     )
     try:
+        assert wait_for(lambda: "recording" in errors.read_text(), 60.0), errors.read_text()
         needed = {spec.name for spec in SERVICES}
         with Bus("probe-alive", config) as bus:
             assert wait_for(lambda: needed <= set(bus.alive(0.5)), 60.0, 0.2)
-        path = directory / "demo.mcap"
-        recorder = start_recorder(env, path)
         before = published(config)
         demo = subprocess.run(
             [
@@ -141,17 +155,27 @@ def recorded_demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Recorded
             timeout=300,
         )
         assert demo.returncode == 0, demo.stderr[-3000:]
+        after_ns = time.time_ns()
         after = published(config)
         time.sleep(0.5)  # what was published before the query is still on its way
         recorder.send_signal(signal.SIGINT)
         out, _ = recorder.communicate(timeout=30)
         assert recorder.returncode == 0, out + path.with_suffix(".stderr").read_text()
     finally:
+        if recorder.poll() is None:  # the fixture failed before it stopped the recorder
+            recorder.kill()
+            recorder.wait(timeout=10)
         cell.terminate()
         cell.wait(timeout=30)
         cell_log.close()
     yield RecordedDemo(
-        path, json.loads(out), json.loads(demo.stdout), before, after, read_messages(path)
+        path,
+        json.loads(out),
+        json.loads(demo.stdout),
+        before,
+        after,
+        after_ns,
+        read_messages(path),
     )
 
 
@@ -190,11 +214,14 @@ def test_the_recorded_counts_match_the_publishers_counters(recorded_demo: Record
     counts = Counter(message.key for message in recorded_demo.messages)
     recorded = {key: entry["recorded"] for key, entry in report["keys"].items()}
     assert {key: count for key, count in recorded.items() if count} == dict(counts)
+    # received before the last query was asked: published before its answers counted
+    early = Counter(m.key for m in recorded_demo.messages if m.log_time_ns < recorded_demo.after_ns)
     for key, total in after.items():
         if topic_of(key) is None or key == "planner/state":  # it counts query replies too
             continue
         # from before the first query to after the last: all of what was published between
-        assert total - before.get(key, 0) <= counts[key] <= total, key
+        assert total - before.get(key, 0) <= counts[key], key
+        assert early[key] <= total, key
     # the event streams, whose every message has a counter of its own: none is missing
     states = [m.message.seq for m in recorded_demo.messages if isinstance(m.message, PlannerState)]
     assert states == list(range(states[0], states[0] + len(states)))
@@ -235,33 +262,41 @@ def plan_of(state: PlannerState) -> tuple[object, ...]:
     return (state.mode, state.solved, state.plan, state.next, state.nodes, state.hyperarcs)
 
 
+GESTURE_MARGIN_S = 0.05
+"""How long after hearing a gesture the test waits before a feedback that follows it [s]:
+the planner hears it about when the test does."""
+
+
 def feed_back(bus: Bus, heard: Recorder, messages: list[RecordedMessage], deadline_s: float) -> int:
-    """Says the recorded run's controller feedback again, each at its recorded time after the
-    first wearable batch (as heard here), but never before the planner has sent every command
-    that had been sent before it in the recording (its cause: a command's acceptance, or a
-    stop's cancellation): the fresh HAR's latency varies by milliseconds, a controller's
-    answer to a stop takes as few. Returns how many it said."""
+    """Says the recorded run's controller feedback again, in its recorded order with the
+    planner's other inputs: each as soon as the fresh planner has sent every command sent
+    before it in the recording (its cause: a command's acceptance, a stop's cancellation) and
+    the fresh HAR has said every gesture said before it. What the planner does depends on the
+    order of its events, not on their times, while the fresh HAR's latency varies by
+    milliseconds and a controller answers a stop within as few. Returns how many it said."""
     publisher = bus.publisher(TOPICS.robot_feedback)
-    first_imu = next(m for m in messages if m.key.startswith("wearable/"))
-    assert wait_for(lambda: bool(heard.messages(TOPICS.imu)), 30.0)
-    anchor = heard.arrivals(TOPICS.imu)[0][0] - first_imu.log_time_ns / 1e9
     sent_before: set[str] = set()
+    gestures_before = 0
     count = 0
     for recorded in messages:
         if isinstance(recorded.message, RobotCommand):
             sent_before.add(recorded.message.id)
+        if isinstance(recorded.message, Gesture):
+            gestures_before += 1
         if not isinstance(recorded.message, RobotFeedback):
             continue
-        due = anchor + recorded.log_time_ns / 1e9
-        causes = set(sent_before)
+        causes, gestures = set(sent_before), gestures_before
+        had = len(heard.messages(TOPICS.gesture))
         assert wait_for(
-            lambda causes=causes, due=due: (
+            lambda causes=causes, gestures=gestures: (
                 causes <= {c.id for c in heard.messages(TOPICS.robot_command)}
-                and time.monotonic() >= due
+                and len(heard.messages(TOPICS.gesture)) >= gestures
             ),
             max(0.0, deadline_s - time.monotonic()),
             0.001,
-        ), sorted(causes - {c.id for c in heard.messages(TOPICS.robot_command)})
+        ), (sorted(causes - {c.id for c in heard.messages(TOPICS.robot_command)}), gestures)
+        if gestures > had:
+            time.sleep(GESTURE_MARGIN_S)
         publisher.put(recorded.message)
         count += 1
     return count
@@ -273,42 +308,25 @@ def test_a_replayed_wearable_stream_gives_the_same_gestures_and_plan(
 ) -> None:
     """The wearable stream of the recorded demo, replayed into a fresh HAR and planner (the
     default task, the shipped model, the recorded run's id), with the controller's recorded
-    feedback said again by the test: the same gestures, the same robot commands, the same
-    sequence of plans."""
+    feedback said again by the test in its recorded order (no controller runs): the same
+    gestures, the same robot commands, the same sequence of plans."""
     messages = recorded_demo.messages
     recorded = [m.message for m in messages if isinstance(m.message, Gesture)]
     states = [m.message for m in messages if isinstance(m.message, PlannerState)]
     commands = [m.message for m in messages if isinstance(m.message, RobotCommand)]
     assert len(recorded) >= 3 and len(commands) >= 2 and states[-1].solved
     journal = fresh_journal(tmp_path / "planner.journal", states[-1].run)
-    with (
-        Bus("listener", router.config) as bus,
-        running_service(router, "har", quiet=True),
-        running_service(
-            router, "planner", *("-m", "tandem", "run", "planner"), *("--journal", str(journal))
-        ),
-    ):
-        heard = Recorder(
-            bus, TOPICS.imu, TOPICS.gesture, TOPICS.robot_command, TOPICS.planner_state
-        )
-        replay = subprocess.Popen(
-            [*tandem_command("replay", str(recorded_demo.path), "--json", "--keys", "wearable/**")],
-            env=router.env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        fed = feed_back(bus, heard, messages, time.monotonic() + 120.0)
-        out, errors = replay.communicate(timeout=60)
-        assert replay.returncode == 0, errors
-        report = json.loads(out)
-        assert set(report["published"]) == {
-            m.key for m in messages if m.key.startswith("wearable/")
-        }
-        assert fed == sum(isinstance(m.message, RobotFeedback) for m in messages)
-        assert wait_for(lambda: len(heard.messages(TOPICS.gesture)) >= len(recorded), 5.0)
-        wait_for(lambda: any(s.solved for s in heard.messages(TOPICS.planner_state)), 5.0)
-        time.sleep(0.5)
+    with Bus("listener", router.config) as bus:
+        # listening before the planner starts: it sends the task's first robot step at once
+        heard = Recorder(bus, TOPICS.gesture, TOPICS.robot_command, TOPICS.planner_state)
+        with (
+            running_service(router, "har", quiet=True),
+            running_service(
+                router, "planner", *("-m", "tandem", "run", "planner"), *("--journal", str(journal))
+            ),
+        ):
+            fed, report = replay_into(bus, heard, recorded_demo, journal, router.env)
+        # (the services stopped: what they said is all in)
         replayed = heard.messages(TOPICS.gesture)
         assert [g.label for g in replayed] == [g.label for g in recorded]
         for again, first in zip(replayed, recorded, strict=True):
@@ -317,30 +335,51 @@ def test_a_replayed_wearable_stream_gives_the_same_gestures_and_plan(
                 abs(again.t_end - first.t_end) < 0.05 and abs(again.t_start - first.t_start) < 0.05
             )
             assert abs(again.confidence - first.confidence) < 0.05
-        # the same commands, ids included: the same events reached the planner in the same order
-        # the same commands, ids included (the same events reached the planner in the same
-        # order), from the recording's first: the demo's planner, up before the recorder, had
-        # sent the task's first robot steps already; the fresh one sends them too, again and
-        # again while no controller acknowledges them (tick), all before the recorded ones
+        # the same commands, ids included: the same events reached the planner in the same
+        # order (a command the planner sent again, as it does until acknowledged, counts once)
         sent = list({c.id: c for c in heard.messages(TOPICS.robot_command)}.values())
-        assert [(c.id, c.command, c.arm) for c in sent[len(sent) - len(commands) :]] == [
-            (c.id, c.command, c.arm) for c in commands
-        ]
-        assert sent[len(sent) - len(commands) :] == commands
-        earlier = sent[: len(sent) - len(commands)]
-        assert all(
-            int(c.id.rsplit("-", 1)[1]) < int(commands[0].id.rsplit("-", 1)[1]) for c in earlier
-        )
-        # the same plans one after the other (a state repeated unchanged counts once), the
-        # recorded ones from the recording's first
-        plans = distinct(plan_of(s) for s in states)
-        again_plans = distinct(plan_of(s) for s in heard.messages(TOPICS.planner_state))
-        assert again_plans[len(again_plans) - len(plans) :] == plans
+        assert [c.id for c in sent] == [c.id for c in commands]
+        assert sent == commands
+        # the same plans one after the other (a state repeated unchanged counts once)
         again_states = heard.messages(TOPICS.planner_state)
-        assert again_states[-1].run == states[-1].run
-        status = service_status(bus, "planner")
-        assert status.received[bus.key(TOPICS.gesture)] == len(recorded)
+        assert distinct(plan_of(s) for s in again_states) == distinct(plan_of(s) for s in states)
+        assert again_states[-1].solved and again_states[-1].run == states[-1].run
+    assert fed == sum(isinstance(m.message, RobotFeedback) for m in messages)
+    assert set(report["published"]) == {m.key for m in messages if m.key.startswith("wearable/")}
     assert report["late_ms_median"] >= 0.0  # never early (its size is a figure of the docs)
+
+
+def replay_into(
+    bus: Bus, heard: Recorder, recorded_demo: RecordedDemo, journal: Path, env: dict[str, str]
+) -> tuple[int, dict[str, Any]]:
+    """``tandem replay`` of the wearable stream, the feedback said meanwhile (:func:`feed_back`),
+    until the planner has taken every gesture; returns the feedback said and the replay's
+    report."""
+    messages = recorded_demo.messages
+    recorded = [m.message for m in messages if isinstance(m.message, Gesture)]
+    replay = subprocess.Popen(
+        [*tandem_command("replay", str(recorded_demo.path), "--json", "--keys", "wearable/**")],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        fed = feed_back(bus, heard, messages, time.monotonic() + 120.0)
+    except AssertionError as error:  # what each planner did, event by event
+        recorded_journal = recorded_demo.path.parent / "state" / "planner" / "screwing.journal"
+        raise AssertionError(
+            f"{error}\nthe fresh planner's journal:\n{journal.read_text()}\n"
+            f"the recorded run's:\n{recorded_journal.read_text()}"
+        ) from None
+    out, errors = replay.communicate(timeout=60)
+    assert replay.returncode == 0, errors
+    assert wait_for(lambda: len(heard.messages(TOPICS.gesture)) >= len(recorded), 5.0)
+    wait_for(lambda: any(s.solved for s in heard.messages(TOPICS.planner_state)), 5.0)
+    time.sleep(0.5)
+    status = service_status(bus, "planner")
+    assert status.received[bus.key(TOPICS.gesture)] == len(recorded)
+    return fed, json.loads(out)
 
 
 def distinct(items: Iterable[object]) -> list[object]:
