@@ -103,6 +103,23 @@ PRINCIPALS: tuple[Principal, ...] = (
         subscribes=(TOPICS.joint_state, TOPICS.world_objects, TOPICS.human_hand),
     ),
     Principal(
+        "foxglove",
+        "the live Foxglove bridge (`tandem foxglove`): hears every published key",
+        subscribes=(
+            TOPICS.imu,
+            TOPICS.human_hand,
+            TOPICS.gesture,
+            TOPICS.planner_state,
+            TOPICS.suggestion,
+            TOPICS.robot_command,
+            TOPICS.robot_feedback,
+            TOPICS.joint_command,
+            TOPICS.joint_state,
+            TOPICS.world_objects,
+        ),
+        service=False,
+    ),
+    Principal(
         "observer",
         "read-only tools: `tandem demo`'s timeline, `tandem status`",
         subscribes=(

@@ -173,7 +173,7 @@ def _foxglove(arguments: argparse.Namespace) -> int:
     from tandem.mcaplog.live import serve
 
     report = serve(
-        BusConfig.from_env(),
+        _client_config(arguments, "foxglove"),
         arguments.host,
         arguments.port,
         arguments.keys or [],
@@ -380,6 +380,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         action="store_true",
         help="only the bus's channels, without foxglove/transforms, scene and log",
     )
+    _add_secure_options(live, "join a secure cell as the bridge (principal foxglove)")
     live.set_defaults(handler=_foxglove)
 
     bench = commands.add_parser("bench", help="benchmarks").add_subparsers(

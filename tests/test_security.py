@@ -40,6 +40,7 @@ SOURCES: dict[str, list[tuple[str, str | None]]] = {
     "planner": [("services/planner/service.py", None)],
     "human": [("services/human/service.py", None), ("shared/inject.py", "inject_imu")],
     "recorder": [("services/sim/recorder.py", None)],
+    "foxglove": [("shared/mcaplog/live.py", None)],
     "observer": [("services/human/demo.py", None), ("shared/status.py", None)],
 }
 """Where each principal's bus calls are: a file, or one function of it."""

@@ -3,10 +3,11 @@ with the channels of a recording (docs/recording.md): one per key, JSON with its
 type's JSON Schema, and the derived ``foxglove/transforms``, ``foxglove/scene`` and
 ``foxglove/log`` (protobuf).
 
-Zenoh's callbacks only stamp each sample with the wall clock and queue it (they never block);
-one thread decodes it, checks it as the bus does, and logs it on its channel and the derived
-ones (the server queues it for each subscribed client, dropping the oldest for a slow one).
-Read-only: it publishes nothing on the bus.
+The bus decodes and checks each message (an invalid one is counted, as by every service);
+Zenoh's callbacks only stamp it with the wall clock and queue it (they never block); one thread
+logs it on its channel and the derived ones (the server queues it for each subscribed client,
+dropping the oldest for a slow one). Read-only: it publishes nothing on the bus. In a secure
+cell it joins as the principal ``foxglove`` (``--secure``).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from typing import Any
 import foxglove
 from foxglove.websocket import ChannelView, Client, ServerListener
 
+from tandem.acl import find_principal
 from tandem.bus import Bus
 from tandem.config import BusConfig
 from tandem.mcaplog.channels import (
@@ -31,8 +33,6 @@ from tandem.mcaplog.channels import (
     KeyFilter,
     encode_json,
     json_schema,
-    published_topics,
-    topic_of,
 )
 from tandem.mcaplog.foxglove import ENCODING as FOXGLOVE_ENCODING
 from tandem.mcaplog.foxglove import (
@@ -44,12 +44,14 @@ from tandem.mcaplog.foxglove import (
     FoxgloveChannels,
 )
 from tandem.mcaplog.robotscene import ROBOT
-from tandem.messages import SCHEMA_VERSION
-from tandem.schema import Message, MessageError
+from tandem.messages import SCHEMA_VERSION, TOPICS
+from tandem.schema import Message
 
 DEFAULT_PORT = 8765
 """Foxglove's default WebSocket port."""
 SERVER_NAME = "tandem"
+PRINCIPAL = "foxglove"
+"""Who the bridge is in a secure cell (:mod:`tandem.acl`)."""
 DERIVED_SCHEMAS = {
     TRANSFORMS: "foxglove.FrameTransforms",
     SCENE: "foxglove.SceneUpdate",
@@ -60,8 +62,8 @@ DERIVED_SCHEMAS = {
 
 log = logging.getLogger("tandem.mcaplog.live")
 
-Sample = tuple[int, str, bytes]
-"""(log time [ns, Unix epoch], relative key, payload)."""
+Sample = tuple[int, str, Message]
+"""(log time [ns, Unix epoch], relative key, message)."""
 
 
 class FoxgloveBridge:
@@ -83,8 +85,6 @@ class FoxgloveBridge:
         self.filter = KeyFilter(patterns)
         self.derived = derived
         self.logged: dict[str, int] = {}
-        self.invalid: dict[str, int] = {}
-        self.last_invalid = ""
         self._channels: dict[str, foxglove.Channel] = {}
         self._queue: queue.SimpleQueue[Sample | str | None] = queue.SimpleQueue()
         self._thread = threading.Thread(target=self._run, name="foxglove-bridge", daemon=True)
@@ -92,48 +92,47 @@ class FoxgloveBridge:
     def start(self, bus: Bus) -> None:
         """Advertises the channels known beforehand (the selected keys without parameters,
         and the derived ones), so that a client can subscribe before their first message;
-        starts the worker, then listens to the bus."""
-        for topic in published_topics():
+        starts the worker, then subscribes to every topic of its principal (``foxglove`` in
+        :mod:`tandem.acl`: every published topic of the cell)."""
+        for topic in find_principal(PRINCIPAL).subscribes:
             if "{" not in topic.key and self.filter.selects(topic.key):
                 self._channel(topic.key, topic.message)
         if self.derived is not None:
             for name, schema in DERIVED_SCHEMAS.items():
                 self._derived_channel(DerivedMessage(name, schema, b""))
         self._thread.start()
-        put, clock = self._queue.put, time.time_ns
+        put, clock, relative = self._queue.put, time.time_ns, bus.relative
         selects = self.filter.selects
-        patterns = self.filter.patterns or ("**",)
 
-        def on_sample(key: str, payload: bytes) -> None:
-            if selects(key):  # overlapping patterns: each key once, by the first
-                put((clock(), key, payload))
+        def on_message(message: Message, key: str) -> None:
+            relative_key = relative(key)
+            if selects(relative_key):
+                put((clock(), relative_key, message))
 
-        bus.tap(patterns[0] if len(patterns) == 1 else "**", on_sample)
+        bus.subscribe(TOPICS.imu, on_message)
+        bus.subscribe(TOPICS.human_hand, on_message)
+        bus.subscribe(TOPICS.gesture, on_message)
+        bus.subscribe(TOPICS.planner_state, on_message)
+        bus.subscribe(TOPICS.suggestion, on_message)
+        bus.subscribe(TOPICS.robot_command, on_message)
+        bus.subscribe(TOPICS.robot_feedback, on_message)
+        bus.subscribe(TOPICS.joint_command, on_message)
+        bus.subscribe(TOPICS.joint_state, on_message)
+        bus.subscribe(TOPICS.world_objects, on_message)
 
     def stop(self) -> None:
         """Logs what is still queued, then stops the worker (after the bus is closed)."""
         self._queue.put(None)
         self._thread.join()
 
-    def add(self, key: str, payload: bytes, log_time_ns: int) -> bool:
-        """Logs one bus message and what the Foxglove channels derive from it; returns whether
-        it was logged (a key of no published topic, or a payload its type rejects, is not)."""
-        found = topic_of(key)
-        if found is None:
-            return False
-        message_type = found[0].message
-        try:
-            message = message_type.decode(payload)
-        except MessageError as error:
-            self.invalid[key] = self.invalid.get(key, 0) + 1
-            self.last_invalid = f"{key}: {error}"
-            return False
-        self._channel(key, message_type).log(encode_json(message), log_time=log_time_ns)
+    def add(self, key: str, message: Message, log_time_ns: int) -> None:
+        """Logs one bus message (valid: the bus checked it) and what the Foxglove channels
+        derive from it."""
+        self._channel(key, type(message)).log(encode_json(message), log_time=log_time_ns)
         self.logged[key] = self.logged.get(key, 0) + 1
         if self.derived is not None:
             for derived in self.derived.derive(message, log_time_ns):
                 self._derived_channel(derived).log(derived.data, log_time=log_time_ns)
-        return True
 
     def _channel(self, key: str, message_type: type[Message]) -> foxglove.Channel:
         channel = self._channels.get(key)
@@ -224,7 +223,7 @@ def serve(
         server_listener=RobotForNewcomers(bridge),
     )
     started = time.monotonic()
-    bus = Bus("foxglove", config)
+    bus = Bus(PRINCIPAL, config)
     try:
         bridge.start(bus)
         selected = " ".join(patterns) or "**"
@@ -237,6 +236,5 @@ def serve(
     return {
         "wall_s": time.monotonic() - started,
         "logged": dict(sorted(bridge.logged.items())),
-        "invalid": bridge.invalid,
-        "last_invalid": bridge.last_invalid,
+        "invalid": {bus.relative(key): count for key, count in bus.counters.errors.items()},
     }
