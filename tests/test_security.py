@@ -386,6 +386,17 @@ def test_only_har_says_gestures_and_only_wearables_stream(secure: SecureRouter) 
     assert delivered(secure, "human", "har", TOPICS.imu, imu)
 
 
+def test_the_foxglove_bridge_hears_the_cell_and_says_nothing(secure: SecureRouter) -> None:
+    gesture = Gesture(
+        label="pick_up", confidence=1.0, t_start=0.0, t_end=0.0, wearer="x", seq=1, source="har"
+    )
+    imu = ImuBatch(wearer="operator", rate_hz=50.0, stamps=(0.0,), acceleration=((0.0, 0.0, 9.8),))
+    assert delivered(secure, "har", "foxglove", TOPICS.gesture, gesture)
+    assert delivered(secure, "human", "foxglove", TOPICS.imu, imu)
+    assert not delivered(secure, "foxglove", "planner", TOPICS.gesture, gesture)
+    assert not delivered(secure, "foxglove", "har", TOPICS.imu, imu)
+
+
 def test_mutual_tls_knows_principals_by_their_certificates(secrets: Secrets) -> None:
     router = SecureRouter(secrets, mtls=True)
     try:
