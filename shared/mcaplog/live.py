@@ -47,8 +47,6 @@ from tandem.mcaplog.robotscene import ROBOT
 from tandem.messages import SCHEMA_VERSION, TOPICS
 from tandem.schema import Message
 
-DEFAULT_PORT = 8765
-"""Foxglove's default WebSocket port."""
 SERVER_NAME = "tandem"
 PRINCIPAL = "foxglove"
 """Who the bridge is in a secure cell (:mod:`tandem.acl`)."""
