@@ -336,10 +336,10 @@ def test_a_replayed_wearable_stream_gives_the_same_gestures_and_plan(
             )
             assert abs(again.confidence - first.confidence) < 0.05
         # the same commands, ids included: the same events reached the planner in the same
-        # order (a command the planner sent again, as it does until acknowledged, counts once)
-        sent = list({c.id: c for c in heard.messages(TOPICS.robot_command)}.values())
-        assert [c.id for c in sent] == [c.id for c in commands]
-        assert sent == commands
+        # order (a command a planner sent again, as it does until acknowledged, counts once)
+        sent = once_each(heard.messages(TOPICS.robot_command))
+        assert [c.id for c in sent] == [c.id for c in once_each(commands)]
+        assert sent == once_each(commands)
         # the same plans one after the other (a state repeated unchanged counts once)
         again_states = heard.messages(TOPICS.planner_state)
         assert distinct(plan_of(s) for s in again_states) == distinct(plan_of(s) for s in states)
@@ -380,6 +380,11 @@ def replay_into(
     status = service_status(bus, "planner")
     assert status.received[bus.key(TOPICS.gesture)] == len(recorded)
     return fed, json.loads(out)
+
+
+def once_each(commands: Iterable[RobotCommand]) -> list[RobotCommand]:
+    """``commands`` in the order first sent, each id once."""
+    return list({command.id: command for command in commands}.values())
 
 
 def distinct(items: Iterable[object]) -> list[object]:
