@@ -1,5 +1,5 @@
-"""Labelled recordings on disk: one folder per gesture, one recording per file (text, MCAP)
-or per ROS 2 bag (a folder with ``metadata.yaml``)."""
+"""Labelled recordings on disk: one folder per gesture, one recording per file (text, MCAP,
+ROS 1 bag) or per ROS 2 bag (a folder with ``metadata.yaml``)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from .errors import DatasetError
 
 __all__ = ["Example", "held_still", "load_dataset", "wearer_of"]
 
-RECORDING_SUFFIXES = (".txt", ".csv", ".mcap")
+RECORDING_SUFFIXES = (".txt", ".csv", ".mcap", ".bag")
 BAG_METADATA = "metadata.yaml"
 TEXT_SUFFIXES = (".txt", ".csv")
 _WHARF_VOLUNTEER = re.compile(r"-([mf]\d+)(?:_\d+)?$")
@@ -78,8 +78,8 @@ def load_dataset(
     progress: Callable[[int, int], None] | None = None,
     topic: str | None = None,
 ) -> list[Example]:
-    """Reads every recording (``*.txt``, ``*.csv``, ``*.mcap``, ROS 2 bags' folders) of the
-    class folders of ``root``.
+    """Reads every recording (``*.txt``, ``*.csv``, ``*.mcap``, ``*.bag``, ROS 2 bags'
+    folders) of the class folders of ``root``.
 
     Args:
         root: Folder with one sub-folder per gesture; sub-folders without recordings are

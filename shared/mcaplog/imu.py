@@ -5,8 +5,8 @@
   ROS 2 recording (``sensor_msgs/msg/Imu``, CDR-encoded), or any channel of JSON-encoded
   ``sensor_msgs/Imu``-like objects (``linear_acceleration`` with ``x``, ``y``, ``z`` [m/s^2],
   the time in ``header.stamp`` ``sec`` and ``nanosec`` or ``nsec``, else the publish time);
-- a ROS 2 bag (its folder, with ``metadata.yaml``; SQLite or MCAP storage), read with
-  ``rosbags``: a topic of ``sensor_msgs/msg/Imu``.
+- a ROS 2 bag (its folder, with ``metadata.yaml``; SQLite or MCAP storage) or a ROS 1 bag
+  (``.bag``), read with ``rosbags``: a topic of ``sensor_msgs/Imu``.
 
 Only the linear acceleration is used (with gravity, as ROS's REP 145 and the wearable give
 it). A file with one IMU topic needs no topic named; with several, one must be. Every error
@@ -42,13 +42,14 @@ ROS_IMU = "sensor_msgs/msg/Imu"
 ROS_IMU_NAMES = (ROS_IMU, "sensor_msgs/Imu")
 """Schema names of ``sensor_msgs/Imu`` (ROS 2's, and ROS 1's as some JSON bridges name it)."""
 BAG_METADATA = "metadata.yaml"
+ROS1_BAG_SUFFIX = ".bag"
 _TYPESTORE = get_typestore(Stores.ROS2_HUMBLE)
 
 
 def is_imu_file(path: Path) -> bool:
-    """Whether ``path`` is read here: a folder (a ROS 2 bag) or a file starting with MCAP's
-    magic."""
-    if path.is_dir():
+    """Whether ``path`` is read here: a folder (a ROS 2 bag), a ROS 1 bag (``.bag``) or a
+    file starting with MCAP's magic."""
+    if path.is_dir() or path.suffix == ROS1_BAG_SUFFIX:
         return True
     try:
         with path.open("rb") as stream:
@@ -59,15 +60,15 @@ def is_imu_file(path: Path) -> bool:
 
 def read_imu_file(path: str | Path, topic: str | None = None) -> Recording:
     """The accelerometer stream of ``topic`` (default: the file's only IMU topic) in an MCAP
-    file or a ROS 2 bag's folder; metadata ``format`` (``mcap``, ``ros2 bag``), ``topic`` and,
-    for a Tandem recording, ``wearer``.
+    file, a ROS 2 bag's folder or a ROS 1 bag; metadata ``format`` (``mcap``, ``ros2 bag``,
+    ``ros1 bag``), ``topic`` and, for a Tandem recording, ``wearer``.
 
     Raises:
         RecordingError: The file cannot be read, has no such IMU topic (or several and none
             named), or a message of it is malformed, not finite, or goes back in time.
     """
     path = Path(path)
-    if path.is_dir():
+    if path.is_dir() or path.suffix == ROS1_BAG_SUFFIX:
         return _read_bag(path, topic)
     return _read_mcap(path, topic)
 
@@ -278,7 +279,8 @@ def _is_number(value: object) -> bool:
 
 
 def _read_bag(path: Path, topic: str | None) -> Recording:
-    if not (path / BAG_METADATA).is_file():
+    kind = "ros2 bag" if path.is_dir() else "ros1 bag"
+    if path.is_dir() and not (path / BAG_METADATA).is_file():
         raise RecordingError(f"{path}: a folder, but not a ROS 2 bag (no {BAG_METADATA})")
     try:
         with AnyReader([path], default_typestore=_TYPESTORE) as reader:
@@ -297,8 +299,8 @@ def _read_bag(path: Path, topic: str | None) -> Recording:
                     ) from None
                 samples.append((index, _ros_sample(where, index, message, log_ns)))
     except (AnyReaderError, OSError) as error:
-        raise RecordingError(f"{path}: not a readable ROS 2 bag ({error})") from None
-    return _recording(where, samples, {"format": "ros2 bag", "topic": chosen})
+        raise RecordingError(f"{path}: not a readable {kind} ({error})") from None
+    return _recording(where, samples, {"format": kind, "topic": chosen})
 
 
 def _recording(

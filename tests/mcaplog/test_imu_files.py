@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.writer import Writer as McapWriter
+from rosbags.rosbag1 import Writer as Ros1Writer
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as BagWriter
 from rosbags.typesys import Stores, get_typestore
@@ -33,6 +34,7 @@ from tandem.messages import TOPICS, Gesture, ImuBatch
 from tandem.recordings import Recording, RecordingError, read_recording, write_native
 
 TYPESTORE = get_typestore(Stores.ROS2_HUMBLE)
+ROS1_TYPESTORE = get_typestore(Stores.ROS1_NOETIC)
 ROS_IMU = "sensor_msgs/msg/Imu"
 EPOCH_S = 1_766_000_000.0
 """Where the bags' clock starts [s since the Unix epoch]: a ROS clock's, as a real bag's."""
@@ -150,6 +152,25 @@ def test_a_ros2_bag_reads_as_its_samples(tmp_path: Path, storage: StoragePlugin)
         assert np.array_equal(alone.stamps, recording.stamps)
         assert np.array_equal(alone.acceleration, source.acceleration)
         assert alone.metadata == {"format": "mcap", "topic": "/wrist/imu"}
+
+
+def test_a_ros1_bag_reads_as_its_samples(tmp_path: Path) -> None:
+    source = short_recording(12)
+    path = tmp_path / "wrist.bag"
+    with Ros1Writer(path) as writer:
+        connection = writer.add_connection("/imu", ROS_IMU, typestore=ROS1_TYPESTORE)
+        for index, (stamp, acceleration) in enumerate(
+            zip(source.stamps, source.acceleration, strict=True)
+        ):
+            cdr = TYPESTORE.serialize_cdr(ros_imu(EPOCH_S + stamp, acceleration), ROS_IMU)
+            writer.write(connection, SECOND + index, TYPESTORE.cdr_to_ros1(cdr, ROS_IMU))
+    recording = read_recording(path)
+    assert np.allclose(recording.stamps - EPOCH_S, source.stamps, atol=1e-6)
+    assert np.array_equal(recording.acceleration, source.acceleration)
+    assert recording.metadata == {"format": "ros1 bag", "topic": "/imu"}
+    path.with_name("empty.bag").write_bytes(b"#ROSBAG V2.0\n")
+    with pytest.raises(RecordingError, match=r"empty.bag: not a readable ros1 bag \("):
+        read_recording(path.with_name("empty.bag"))
 
 
 def test_a_tandem_recording_reads_as_its_wearable_stream(tmp_path: Path) -> None:
