@@ -97,6 +97,9 @@ class RecordedDemo:
     summary: dict
     before: dict[str, int]
     after: dict[str, int]
+    before_ns: int
+    """When the test asked for the ``before`` counters, every service up, the demo about to
+    start [ns, Unix epoch: the log times' clock]."""
     after_ns: int
     """When the test asked for the ``after`` counters [ns, Unix epoch: the log times' clock]."""
     messages: list[RecordedMessage]
@@ -143,6 +146,7 @@ def recorded_demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Recorded
         needed = {spec.name for spec in SERVICES}
         with Bus("probe-alive", config) as bus:
             assert wait_for(lambda: needed <= set(bus.alive(0.5)), 60.0, 0.2)
+        before_ns = time.time_ns()
         before = published(config)
         demo = subprocess.run(
             [
@@ -174,6 +178,7 @@ def recorded_demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Recorded
         json.loads(demo.stdout),
         before,
         after,
+        before_ns,
         after_ns,
         read_messages(path),
     )
@@ -238,15 +243,18 @@ def test_the_recorded_counts_match_the_publishers_counters(recorded_demo: Record
 @pytest.mark.slow
 def test_joint_states_arrive_at_their_rate(recorded_demo: RecordedDemo) -> None:
     states = [m for m in recorded_demo.messages if isinstance(m.message, JointState)]
-    stamps = np.array([m.message.stamp for m in states])
-    log_s = np.array([m.log_time_ns for m in states]) / 1e9
-    assert np.all(np.diff(stamps) > 0)  # in order, none twice
-    # about 250 ticks per second of backend time (docs/sim.md), and as many per wall second
+    assert np.all(np.diff([m.message.stamp for m in states]) > 0)  # in order, none twice
+    # during the demo (not while the cell starts, every service loading at once on the
+    # shared cores): about 250 ticks per second of backend time (docs/sim.md), and as many
+    # per wall second
+    demo = [m for m in states if recorded_demo.before_ns <= m.log_time_ns <= recorded_demo.after_ns]
+    stamps = np.array([m.message.stamp for m in demo])
+    log_s = np.array([m.log_time_ns for m in demo]) / 1e9
     rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
     assert 200.0 < rate < 300.0, rate
     assert 0.6 * rate < (len(log_s) - 1) / (log_s[-1] - log_s[0]) < 1.4 * rate
     # the publish time is the message's own stamp
-    assert [m.publish_time_ns for m in states[:5]] == [round(t * 1e9) for t in stamps[:5]]
+    assert [m.publish_time_ns for m in demo[:5]] == [round(t * 1e9) for t in stamps[:5]]
 
 
 def fresh_journal(path: Path, run: str) -> Path:
