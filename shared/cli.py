@@ -157,7 +157,11 @@ def _inject_imu(arguments: argparse.Namespace) -> int:
     from tandem.inject import inject_imu
 
     return inject_imu(
-        _client_config(arguments, "human"), arguments.file, arguments.rate, arguments.wearer
+        _client_config(arguments, "human"),
+        arguments.file,
+        arguments.rate,
+        arguments.wearer,
+        arguments.topic,
     )
 
 
@@ -186,6 +190,20 @@ def _replay(arguments: argparse.Namespace) -> int:
         arguments.loop,
     )
     print(json.dumps(report, indent=2) if arguments.json else format_replay(report))
+    return 0
+
+
+def _foxglove(arguments: argparse.Namespace) -> int:
+    from tandem.mcaplog.live import serve
+
+    report = serve(
+        _client_config(arguments, "foxglove"),
+        arguments.host,
+        arguments.port,
+        arguments.keys or [],
+        not arguments.no_foxglove,
+    )
+    print(json.dumps(report, indent=2))
     return 0
 
 
@@ -373,8 +391,13 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     gesture.add_argument("--wearer", default="injector")
     _add_secure_options(gesture, "join a secure cell as har")
     gesture.set_defaults(handler=_inject_gesture)
-    imu = inject.add_parser("imu", help="stream an accelerometer recording")
+    imu = inject.add_parser(
+        "imu", help="stream an accelerometer recording (text, MCAP, or a ROS 2 bag's folder)"
+    )
     imu.add_argument("file")
+    imu.add_argument(
+        "--topic", help="the IMU topic of an MCAP file or ROS 2 bag (needed if it has several)"
+    )
     imu.add_argument("--rate", type=float, help="sample rate [Hz] (default: the file's)")
     imu.add_argument("--wearer", default="injector")
     _add_secure_options(imu, "join a secure cell as the wearable (human)")
@@ -405,6 +428,22 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     replay.add_argument("--loop", action="store_true", help="start over at the end, until stopped")
     replay.add_argument("--json", action="store_true", help="print the report as JSON")
     replay.set_defaults(handler=_replay)
+
+    live = commands.add_parser(
+        "foxglove", help="a live Foxglove WebSocket server with the recording's channels"
+    )
+    live.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    live.add_argument("--port", type=int, default=8765, help="port (0: any free one)")
+    live.add_argument(
+        "--keys", nargs="+", metavar="PATTERN", help="key expressions to bridge (default: all)"
+    )
+    live.add_argument(
+        "--no-foxglove",
+        action="store_true",
+        help="only the bus's channels, without foxglove/transforms, scene and log",
+    )
+    _add_secure_options(live, "join a secure cell as the bridge (principal foxglove)")
+    live.set_defaults(handler=_foxglove)
 
     bench = commands.add_parser("bench", help="benchmarks").add_subparsers(
         dest="what", required=True, metavar="WHAT"

@@ -10,10 +10,11 @@ import signal
 import subprocess
 import time
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-from itertools import pairwise
+from itertools import groupby, pairwise
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -34,8 +35,19 @@ from tandem.launcher import tandem_command
 from tandem.mcaplog import RecordedMessage, read_messages
 from tandem.mcaplog.channels import decode_json, json_schema, topic_of
 from tandem.mcaplog.reader import LogReader
-from tandem.messages import TOPICS, Gesture, ImuBatch, JointState, PlannerState, ServiceStatus
-from tandem.services import SERVICES
+from tandem.messages import (
+    TOPICS,
+    Gesture,
+    ImuBatch,
+    JointState,
+    PlannerState,
+    RobotCommand,
+    RobotFeedback,
+    ServiceStatus,
+)
+from tandem.planner import find_task, load_task
+from tandem.planner.journal import Journal, task_digest
+from tandem.services import DEFAULT_TASK, SERVICES
 
 DEMO_KEYS = {
     "har/gesture",
@@ -85,13 +97,18 @@ class RecordedDemo:
     summary: dict
     before: dict[str, int]
     after: dict[str, int]
+    before_ns: int
+    """When the test asked for the ``before`` counters, every service up, the demo about to
+    start [ns, Unix epoch: the log times' clock]."""
+    after_ns: int
+    """When the test asked for the ``after`` counters [ns, Unix epoch: the log times' clock]."""
     messages: list[RecordedMessage]
 
 
 @pytest.fixture(scope="module")
 def recorded_demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RecordedDemo]:
-    """``tandem up`` (kinematic), ``tandem record`` on it, then ``tandem demo`` joining it;
-    the recorder is stopped (SIGINT) once the demo is over."""
+    """``tandem record``, then ``tandem up`` (kinematic) under it, then ``tandem demo``
+    joining the cell; the recorder is stopped (SIGINT) once the demo is over."""
     directory = tmp_path_factory.mktemp("recorded-demo")
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     prefix = f"rec{os.getpid()}"
@@ -104,6 +121,18 @@ def recorded_demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Recorded
         PYTHONUNBUFFERED="1",
     )
     config = BusConfig(connect=(endpoint,), listen=(), prefix=prefix)
+    path = directory / "demo.mcap"
+    # the recorder first, waiting for the router: the planner sends the task's first robot
+    # steps as soon as it is up, and the recording is to hold them
+    errors = path.with_suffix(".stderr")
+    recorder = subprocess.Popen(
+        [*tandem_command("record", str(path), "--json")],
+        env=env,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=errors.open("w"),
+        text=True,
+    )
     cell_log = (directory / "cell.log").open("w")
     cell = subprocess.Popen(
         tandem_command("up", "--backend", "kinematic", "--headless", "--fresh"),
@@ -113,11 +142,11 @@ def recorded_demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Recorded
         stderr=subprocess.STDOUT,
     )
     try:
+        assert wait_for(lambda: "recording" in errors.read_text(), 60.0), errors.read_text()
         needed = {spec.name for spec in SERVICES}
         with Bus("probe-alive", config) as bus:
             assert wait_for(lambda: needed <= set(bus.alive(0.5)), 60.0, 0.2)
-        path = directory / "demo.mcap"
-        recorder = start_recorder(env, path)
+        before_ns = time.time_ns()
         before = published(config)
         demo = subprocess.run(
             [
@@ -130,17 +159,28 @@ def recorded_demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Recorded
             timeout=300,
         )
         assert demo.returncode == 0, demo.stderr[-3000:]
+        after_ns = time.time_ns()
         after = published(config)
         time.sleep(0.5)  # what was published before the query is still on its way
         recorder.send_signal(signal.SIGINT)
         out, _ = recorder.communicate(timeout=30)
         assert recorder.returncode == 0, out + path.with_suffix(".stderr").read_text()
     finally:
+        if recorder.poll() is None:  # the fixture failed before it stopped the recorder
+            recorder.kill()
+            recorder.wait(timeout=10)
         cell.terminate()
         cell.wait(timeout=30)
         cell_log.close()
     yield RecordedDemo(
-        path, json.loads(out), json.loads(demo.stdout), before, after, read_messages(path)
+        path,
+        json.loads(out),
+        json.loads(demo.stdout),
+        before,
+        after,
+        before_ns,
+        after_ns,
+        read_messages(path),
     )
 
 
@@ -179,11 +219,14 @@ def test_the_recorded_counts_match_the_publishers_counters(recorded_demo: Record
     counts = Counter(message.key for message in recorded_demo.messages)
     recorded = {key: entry["recorded"] for key, entry in report["keys"].items()}
     assert {key: count for key, count in recorded.items() if count} == dict(counts)
+    # received before the last query was asked: published before its answers counted
+    early = Counter(m.key for m in recorded_demo.messages if m.log_time_ns < recorded_demo.after_ns)
     for key, total in after.items():
         if topic_of(key) is None or key == "planner/state":  # it counts query replies too
             continue
         # from before the first query to after the last: all of what was published between
-        assert total - before.get(key, 0) <= counts[key] <= total, key
+        assert total - before.get(key, 0) <= counts[key], key
+        assert early[key] <= total, key
     # the event streams, whose every message has a counter of its own: none is missing
     states = [m.message.seq for m in recorded_demo.messages if isinstance(m.message, PlannerState)]
     assert states == list(range(states[0], states[0] + len(states)))
@@ -200,45 +243,98 @@ def test_the_recorded_counts_match_the_publishers_counters(recorded_demo: Record
 @pytest.mark.slow
 def test_joint_states_arrive_at_their_rate(recorded_demo: RecordedDemo) -> None:
     states = [m for m in recorded_demo.messages if isinstance(m.message, JointState)]
-    stamps = np.array([m.message.stamp for m in states])
-    log_s = np.array([m.log_time_ns for m in states]) / 1e9
-    assert np.all(np.diff(stamps) > 0)  # in order, none twice
-    # about 250 ticks per second of backend time (docs/sim.md), and as many per wall second
+    assert np.all(np.diff([m.message.stamp for m in states]) > 0)  # in order, none twice
+    # during the demo (not while the cell starts, every service loading at once on the
+    # shared cores): about 250 ticks per second of backend time (docs/sim.md), and as many
+    # per wall second
+    demo = [m for m in states if recorded_demo.before_ns <= m.log_time_ns <= recorded_demo.after_ns]
+    stamps = np.array([m.message.stamp for m in demo])
+    log_s = np.array([m.log_time_ns for m in demo]) / 1e9
     rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
     assert 200.0 < rate < 300.0, rate
     assert 0.6 * rate < (len(log_s) - 1) / (log_s[-1] - log_s[0]) < 1.4 * rate
     # the publish time is the message's own stamp
-    assert [m.publish_time_ns for m in states[:5]] == [round(t * 1e9) for t in stamps[:5]]
+    assert [m.publish_time_ns for m in demo[:5]] == [round(t * 1e9) for t in stamps[:5]]
+
+
+def fresh_journal(path: Path, run: str) -> Path:
+    """A new planner journal of the default task whose run id is ``run``: the fresh planner's
+    command ids (``<task>-<run>-<seq>``) are then those of the recorded run's."""
+    task = find_task(DEFAULT_TASK)
+    Journal.open(path, load_task(task).name, task_digest(task), run=run).close()
+    return path
+
+
+def plan_of(state: PlannerState) -> tuple[object, ...]:
+    """What a planner state says of the plan (not its counters and times)."""
+    return (state.mode, state.solved, state.plan, state.next, state.nodes, state.hyperarcs)
+
+
+GESTURE_MARGIN_S = 0.05
+"""How long after hearing a gesture the test waits before a feedback that follows it [s]:
+the planner hears it about when the test does."""
+
+
+def feed_back(bus: Bus, heard: Recorder, messages: list[RecordedMessage], deadline_s: float) -> int:
+    """Says the recorded run's controller feedback again, in its recorded order with the
+    planner's other inputs: each as soon as the fresh planner has sent every command sent
+    before it in the recording (its cause: a command's acceptance, a stop's cancellation) and
+    the fresh HAR has said every gesture said before it. What the planner does depends on the
+    order of its events, not on their times, while the fresh HAR's latency varies by
+    milliseconds and a controller answers a stop within as few. Returns how many it said."""
+    publisher = bus.publisher(TOPICS.robot_feedback)
+    sent_before: set[str] = set()
+    gestures_before = 0
+    count = 0
+    for recorded in messages:
+        if isinstance(recorded.message, RobotCommand):
+            sent_before.add(recorded.message.id)
+        if isinstance(recorded.message, Gesture):
+            gestures_before += 1
+        if not isinstance(recorded.message, RobotFeedback):
+            continue
+        causes, gestures = set(sent_before), gestures_before
+        had = len(heard.messages(TOPICS.gesture))
+        assert wait_for(
+            lambda causes=causes, gestures=gestures: (
+                causes <= {c.id for c in heard.messages(TOPICS.robot_command)}
+                and len(heard.messages(TOPICS.gesture)) >= gestures
+            ),
+            max(0.0, deadline_s - time.monotonic()),
+            0.001,
+        ), (sorted(causes - {c.id for c in heard.messages(TOPICS.robot_command)}), gestures)
+        if gestures > had:
+            time.sleep(GESTURE_MARGIN_S)
+        publisher.put(recorded.message)
+        count += 1
+    return count
 
 
 @pytest.mark.slow
-def test_a_replayed_wearable_stream_gives_the_same_gestures(
+def test_a_replayed_wearable_stream_gives_the_same_gestures_and_plan(
     recorded_demo: RecordedDemo, router: Router, tmp_path: Path
 ) -> None:
-    recorded = [m.message for m in recorded_demo.messages if isinstance(m.message, Gesture)]
-    journal = str(tmp_path / "planner.journal")
-    with (
-        Bus("listener", router.config) as bus,
-        running_service(router, "har", quiet=True),
-        running_service(
-            router, "planner", *("-m", "tandem", "run", "planner", "--fresh", "--journal", journal)
-        ),
-    ):
-        heard = Recorder(bus, TOPICS.gesture, TOPICS.robot_command)
-        replay = subprocess.run(
-            [*tandem_command("replay", str(recorded_demo.path), "--keys", "wearable/**", "--json")],
-            env=router.env,
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
-        assert replay.returncode == 0, replay.stderr
-        report = json.loads(replay.stdout)
-        assert set(report["published"]) == {
-            m.key for m in recorded_demo.messages if m.key.startswith("wearable/")
-        }
-        assert wait_for(lambda: len(heard.messages(TOPICS.gesture)) >= len(recorded), 5.0)
-        time.sleep(0.5)
+    """The wearable stream of the recorded demo, replayed into a fresh HAR and planner (the
+    default task, the shipped model, the recorded run's id), with the controller's recorded
+    feedback said again by the test in its recorded order (no controller runs): the same
+    gestures, the same robot commands, the same sequence of plans."""
+    messages = recorded_demo.messages
+    recorded = [m.message for m in messages if isinstance(m.message, Gesture)]
+    states = [m.message for m in messages if isinstance(m.message, PlannerState)]
+    commands = [m.message for m in messages if isinstance(m.message, RobotCommand)]
+    assert len(recorded) >= 3 and len(commands) >= 2 and states[-1].solved
+    journal = fresh_journal(tmp_path / "planner.journal", states[-1].run)
+    with Bus("listener", router.config) as bus:
+        # listening before the planner starts: it sends the task's first robot step at once
+        heard = Recorder(bus, TOPICS.gesture, TOPICS.robot_command, TOPICS.planner_state)
+        with (
+            running_service(router, "har", quiet=True),
+            running_service(
+                router, "planner", *("-m", "tandem", "run", "planner"), *("--journal", str(journal))
+            ),
+        ):
+            fed, report = replay_into(bus, heard, recorded_demo, journal, router.env)
+        # (the services stopped: what they said is all in)
         replayed = heard.messages(TOPICS.gesture)
         assert [g.label for g in replayed] == [g.label for g in recorded]
         for again, first in zip(replayed, recorded, strict=True):
@@ -247,9 +343,61 @@ def test_a_replayed_wearable_stream_gives_the_same_gestures(
                 abs(again.t_end - first.t_end) < 0.05 and abs(again.t_start - first.t_start) < 0.05
             )
             assert abs(again.confidence - first.confidence) < 0.05
-        status = service_status(bus, "planner")
-        assert status.received[bus.key(TOPICS.gesture)] == len(recorded)
+        # the same commands, ids included: the same events reached the planner in the same
+        # order (a command a planner sent again, as it does until acknowledged, counts once)
+        sent = once_each(heard.messages(TOPICS.robot_command))
+        assert [c.id for c in sent] == [c.id for c in once_each(commands)]
+        assert sent == once_each(commands)
+        # the same plans one after the other (a state repeated unchanged counts once)
+        again_states = heard.messages(TOPICS.planner_state)
+        assert distinct(plan_of(s) for s in again_states) == distinct(plan_of(s) for s in states)
+        assert again_states[-1].solved and again_states[-1].run == states[-1].run
+    assert fed == sum(isinstance(m.message, RobotFeedback) for m in messages)
+    assert set(report["published"]) == {m.key for m in messages if m.key.startswith("wearable/")}
     assert report["late_ms_median"] >= 0.0  # never early (its size is a figure of the docs)
+
+
+def replay_into(
+    bus: Bus, heard: Recorder, recorded_demo: RecordedDemo, journal: Path, env: dict[str, str]
+) -> tuple[int, dict[str, Any]]:
+    """``tandem replay`` of the wearable stream, the feedback said meanwhile (:func:`feed_back`),
+    until the planner has taken every gesture; returns the feedback said and the replay's
+    report."""
+    messages = recorded_demo.messages
+    recorded = [m.message for m in messages if isinstance(m.message, Gesture)]
+    replay = subprocess.Popen(
+        [*tandem_command("replay", str(recorded_demo.path), "--json", "--keys", "wearable/**")],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        fed = feed_back(bus, heard, messages, time.monotonic() + 120.0)
+    except AssertionError as error:  # what each planner did, event by event
+        recorded_journal = recorded_demo.path.parent / "state" / "planner" / "screwing.journal"
+        raise AssertionError(
+            f"{error}\nthe fresh planner's journal:\n{journal.read_text()}\n"
+            f"the recorded run's:\n{recorded_journal.read_text()}"
+        ) from None
+    out, errors = replay.communicate(timeout=60)
+    assert replay.returncode == 0, errors
+    assert wait_for(lambda: len(heard.messages(TOPICS.gesture)) >= len(recorded), 5.0)
+    wait_for(lambda: any(s.solved for s in heard.messages(TOPICS.planner_state)), 5.0)
+    time.sleep(0.5)
+    status = service_status(bus, "planner")
+    assert status.received[bus.key(TOPICS.gesture)] == len(recorded)
+    return fed, json.loads(out)
+
+
+def once_each(commands: Iterable[RobotCommand]) -> list[RobotCommand]:
+    """``commands`` in the order first sent, each id once."""
+    return list({command.id: command for command in commands}.values())
+
+
+def distinct(items: Iterable[object]) -> list[object]:
+    """``items`` without runs of equal neighbours."""
+    return [item for item, _ in groupby(items)]
 
 
 @pytest.mark.slow
@@ -304,6 +452,7 @@ def test_the_foxglove_channels_decode_with_their_schemas(recorded_demo: Recorded
     transforms: list[tuple[int, ProtobufMessage]] = []
     logs: list[ProtobufMessage] = []
     hands: list[str] = []
+    robots: list[ProtobufMessage] = []
     states: list[tuple[int, JointState]] = []
     with recorded_demo.path.open("rb") as stream:
         for schema, channel, message in make_reader(stream).iter_messages():
@@ -317,6 +466,9 @@ def test_the_foxglove_channels_decode_with_their_schemas(recorded_demo: Recorded
             if channel.topic == "foxglove/transforms":
                 assert schema.name == "foxglove.FrameTransforms"
                 transforms.append((message.log_time, decoded))
+            elif channel.topic == "foxglove/robot":
+                assert schema.name == "foxglove.SceneUpdate"
+                robots.append(decoded)
             elif channel.topic == "foxglove/scene":
                 assert schema.name == "foxglove.SceneUpdate"
                 [entity] = decoded.entities  # type: ignore[attr-defined]
@@ -324,6 +476,10 @@ def test_the_foxglove_channels_decode_with_their_schemas(recorded_demo: Recorded
             else:
                 assert (channel.topic, schema.name) == ("foxglove/log", "foxglove.Log")
                 logs.append(decoded)
+    # Baxter's links with their meshes, once
+    [robot] = robots
+    entities = robot.entities  # type: ignore[attr-defined]
+    assert len(entities) == 38 and sum(len(entity.models) for entity in entities) == 28
     # the person's hand with every pose of it
     poses = [m for m in recorded_demo.messages if m.key == "world/human_hand"]
     assert len(hands) == len(poses) and set(hands) == {f"{poses[0].message.person}/hand"}  # type: ignore[attr-defined]
