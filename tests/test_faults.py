@@ -35,6 +35,7 @@ from tandem.config import BusConfig
 from tandem.launcher import tandem_command
 from tandem.messages import FINAL_STATUSES, TOPICS, JointState, RobotCommand, RobotFeedback
 from tandem.planner import find_task
+from tandem.services import SERVICES
 from tandem.sim import DEADMAN_S
 
 TASK = find_task("screwing")
@@ -378,10 +379,10 @@ def test_every_service_sigkilled_in_turn_during_the_demo(tmp_path: Path) -> None
     killed: list[str] = []
     try:
         config = BusConfig(connect=(endpoint,), listen=(endpoint,), prefix=prefix)
-        assert wait_for(lambda: len(_children(cell.pid)) == 4, 60.0, 0.1), log.read_text()
+        expected = {spec.name for spec in SERVICES}
+        assert wait_for(lambda: set(_children(cell.pid)) == expected, 60.0, 0.1), log.read_text()
         with Bus("watch", config) as bus:
             watch = record_robot(bus)
-            expected = {"sim", "har", "controller", "planner"}
             assert wait_for(lambda: expected <= set(bus.alive(0.5)), 60.0), log.read_text()
 
             def kill(name: str) -> float:
