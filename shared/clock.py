@@ -20,7 +20,7 @@ from collections.abc import Callable
 
 from tandem.errors import TandemError
 
-__all__ = ["Clock", "ClockError", "SimClock", "WallClock"]
+__all__ = ["LOOK_AGAIN_S", "RESOLUTION_S", "Clock", "ClockError", "SimClock", "WallClock"]
 
 
 class ClockError(TandemError, ValueError):

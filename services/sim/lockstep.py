@@ -16,6 +16,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from tandem.clock import RESOLUTION_S
+
 from .errors import BackendError
 
 __all__ = [
@@ -37,7 +39,6 @@ newest is up to 60 ms old when the next is due (with the person's 10 ms tick); t
 stays well under the controller's 0.2 s staleness limit of a hand pose."""
 PARTICIPANT_TIMEOUT_S = 2.0
 """A participant silent for this long [s, wall] no longer holds the clock."""
-EPSILON_S = 1e-6  # as tandem.clock.RESOLUTION_S
 
 
 @dataclass
@@ -104,14 +105,18 @@ class Lockstep:
             lag = participant.lag_s
             if lag is None:
                 lag = max(self.step_s, participant.interval_s or self.step_s)
-            if time_s - participant.stamp >= lag - EPSILON_S:
+            if time_s - participant.stamp >= lag - RESOLUTION_S:
                 self.holds += 1
                 return name
         return None
 
     def health(self) -> dict[str, str | float | bool | None]:
-        """The participants' newest stamps, whether they hold the clock, the holds."""
-        fields: dict[str, str | float | bool | None] = {"lockstep_holds": float(self.holds)}
+        """The participants' newest stamps, whether they hold the clock, the holds and who
+        stopped holding it (in order)."""
+        fields: dict[str, str | float | bool | None] = {
+            "lockstep_holds": float(self.holds),
+            "lockstep_dropped": ",".join(self.dropped),
+        }
         for name, participant in self._participants.items():
             fields[f"lockstep_{name}_s"] = participant.stamp
             fields[f"lockstep_{name}_holding"] = (

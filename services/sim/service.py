@@ -21,7 +21,7 @@ import argparse
 import time
 
 from tandem.bus import Bus
-from tandem.clock import Clock
+from tandem.clock import RESOLUTION_S, Clock
 from tandem.messages import (
     TOPICS,
     BackendDescription,
@@ -179,7 +179,9 @@ class SimService(Service):
             self._paced_from = (wall, backend.time_s)  # a hold is not made up for later
             self.tick_s = HELD_REPUBLISH_S
             if wall - self._last_publish_wall >= HELD_REPUBLISH_S:
-                self._publish_state(backend.joint_state(), None, clock=True)
+                state = backend.joint_state()
+                self.loop.stamps.add(state.stamp, state.stamp)  # a command may answer it
+                self._publish_state(state, None, clock=True)
             return
         if self._speed is not None:  # no faster than --speed
             since_wall, since_time = self._paced_from
@@ -189,7 +191,7 @@ class SimService(Service):
                 return
         self.tick_s = 0.0
         turn = self.loop.turn(backend.time_s)
-        due_clock = backend.time_s >= self._next_clock_s - 1e-9
+        due_clock = backend.time_s >= self._next_clock_s - RESOLUTION_S
         if due_clock:
             self._next_clock_s = backend.time_s + CLOCK_PERIOD_S
         self._publish_state(turn.joint_state, turn.objects, clock=due_clock)
@@ -204,7 +206,6 @@ class SimService(Service):
         if objects is not None:
             self.objects.put(objects)
         if clock:
-            self.loop.stamps.add(state.stamp, state.stamp)
             self._last_publish_wall = time.monotonic()
             self.cell_clock.put(ClockTick(time_s=state.stamp))
 
