@@ -108,10 +108,12 @@ PRINCIPALS: tuple[Principal, ...] = (
             TOPICS.robot_feedback,
             TOPICS.world_objects,
             TOPICS.human_hand,
+            TOPICS.joint_state,
             TOPICS.clock,
         ),
         queries=(
             TOPICS.planner_state_query,
+            TOPICS.describe,
             TOPICS.planner_pause,
             TOPICS.planner_resume,
             TOPICS.planner_restart,

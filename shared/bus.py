@@ -234,20 +234,32 @@ class Bus:
         self, topic: Topic[M], timeout_s: float = 1.0, **parameters: str
     ) -> list[tuple[str, M | MessageError]]:
         """Queries ``topic``: one (key, message or error) per reply received in time."""
-        replies: list[tuple[str, M | MessageError]] = []
-        for reply in self.session.get(self.key(topic, **parameters), timeout=timeout_s):
-            if reply.ok is None:
-                failure = reply.err
-                said = failure.payload.to_bytes() if failure is not None else b"no reply"
-                error = said.decode("utf-8", "replace")
-                replies.append(("", MessageError(topic.message.__name__, "", error)))
-                continue
-            key = str(reply.ok.key_expr)
-            try:
-                replies.append((key, topic.message.decode(reply.ok.payload.to_bytes())))
-            except MessageError as error:
-                self.counters.error(key, str(error))
-                replies.append((key, error))
+        return self.ask(topic, timeout_s, **parameters)()
+
+    def ask(
+        self, topic: Topic[M], timeout_s: float = 1.0, **parameters: str
+    ) -> Callable[[], list[tuple[str, M | MessageError]]]:
+        """Sends a query on ``topic`` now; the function returned waits for its replies (as
+        :meth:`query` does), so that a message put in between follows the query."""
+        receiver = self.session.get(self.key(topic, **parameters), timeout=timeout_s)
+
+        def replies() -> list[tuple[str, M | MessageError]]:
+            answers: list[tuple[str, M | MessageError]] = []
+            for reply in receiver:
+                if reply.ok is None:
+                    failure = reply.err
+                    said = failure.payload.to_bytes() if failure is not None else b"no reply"
+                    error = said.decode("utf-8", "replace")
+                    answers.append(("", MessageError(topic.message.__name__, "", error)))
+                    continue
+                key = str(reply.ok.key_expr)
+                try:
+                    answers.append((key, topic.message.decode(reply.ok.payload.to_bytes())))
+                except MessageError as error:
+                    self.counters.error(key, str(error))
+                    answers.append((key, error))
+            return answers
+
         return replies
 
     def query_one(self, topic: Topic[M], timeout_s: float = 1.0, **parameters: str) -> M:
@@ -258,6 +270,17 @@ class Bus:
                 and what the invalid replies said.
         """
         replies = self.query(topic, timeout_s, **parameters)
+        return self.first_reply(topic, replies, timeout_s, **parameters)
+
+    def first_reply(
+        self,
+        topic: Topic[M],
+        replies: list[tuple[str, M | MessageError]],
+        timeout_s: float,
+        **parameters: str,
+    ) -> M:
+        """The first valid one of a query's ``replies``; raises NoReply naming the key and
+        what the invalid replies said."""
         for _, reply in replies:
             if not isinstance(reply, MessageError):
                 return reply

@@ -47,12 +47,13 @@ def _console(argv: list[str]) -> int:
     _add_secure_options(secure, "join a secure cell")
     arguments, options = secure.parse_known_args(argv)
     if arguments.secure:
-        from tandem.security import secure_cell
+        from tandem.security import Secrets, secure_cell
 
         cell = secure_cell(BusConfig.from_env(), Path(arguments.secrets), arguments.mtls)
         os.environ.update(cell.environment("console"))
         if "--login" not in options:
-            options = [*options, "--login", str(Path(arguments.secrets) / "console-users.txt")]
+            users = Secrets(Path(arguments.secrets)).console_users
+            options = [*options, "--login", str(users)]
     return run_service(find_service("console").load(), options)
 
 
@@ -256,14 +257,18 @@ def _bench_cooperation(arguments: argparse.Namespace) -> int:
 def _certs(arguments: argparse.Namespace) -> int:
     from tandem.acl import PRINCIPALS
     from tandem.certs import make_secrets
+    from tandem.console.sessions import make_users
 
     secrets = make_secrets(
         Path(arguments.out), [principal.name for principal in PRINCIPALS], arguments.force
     )
+    if arguments.force or not secrets.console_users.exists():
+        make_users(secrets.console_users)
     print(f"{secrets.directory}: a CA, the router's certificate, and for each principal")
     print("a certificate and a password:")
     for principal in PRINCIPALS:
         print(f"  {principal.name:<11} {principal.summary}")
+    print(f"and the console page's logins, {secrets.console_users.name} (an operator and a viewer)")
     return 0
 
 

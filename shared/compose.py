@@ -85,22 +85,23 @@ def secure_override(secrets: str = DEFAULT_SECRETS, config: BusConfig | None = N
     """An override of :func:`compose_document` for a secure cell: ``tandem router`` with TLS,
     passwords and the ACL instead of the stock router, and every container with its own
     credentials, mounted from the host's ``secrets`` directory (``tandem certs``) as compose
-    secrets under ``/run/secrets``."""
+    secrets under ``/run/secrets``; the console's page behind the logins of that directory."""
     config = config or BusConfig()
     mounted = Secrets(Path(SECRETS_MOUNT))
     cell = SecureCell(mounted, config.prefix, ("tls/router:7447",), ("tls/[::]:7447",))
     files: dict[str, str] = {}
 
+    def mount(path: str) -> dict[str, str]:
+        """``path`` under the mount, as a compose secret from the host's directory."""
+        target = PurePosixPath(path).name
+        source = target.replace(".", "_")
+        files[source] = str(PurePosixPath(secrets) / target)
+        return {"source": source, "target": target}
+
     def credentials(name: str) -> dict[str, Any]:
         environment = cell.environment(name)
         paths = [value for key, value in environment.items() if key.endswith(_FILE_SUFFIXES)]
-        mounts = []
-        for path in paths:
-            target = PurePosixPath(path).name
-            source = target.replace(".", "_")
-            files[source] = str(PurePosixPath(secrets) / target)
-            mounts.append({"source": source, "target": target})
-        return {"environment": environment, "secrets": mounts}
+        return {"environment": environment, "secrets": [mount(path) for path in paths]}
 
     services: dict[str, Any] = {
         "router": {
@@ -110,11 +111,16 @@ def secure_override(secrets: str = DEFAULT_SECRETS, config: BusConfig | None = N
         }
         | credentials(ROUTER)
     }
-    for name, container in compose_document(config)["services"].items():
+    document = compose_document(config)["services"]
+    for name, container in document.items():
         if name != ROUTER:
             command = container["command"]
             principal = command[2] if command[1] == "run" else PRINCIPAL_OF[name]
             services[name] = credentials(principal)
+    # the console's page asks for a login, against the users file of `tandem certs`
+    users = str(mounted.console_users)
+    services["console"]["secrets"].append(mount(users))
+    services["console"]["command"] = [*document["console"]["command"], "--login", users]
     return {
         "name": "tandem",
         "services": services,

@@ -255,3 +255,18 @@ def free_port() -> int:
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         return int(probe.getsockname()[1])
+
+
+def loopback_cell(prefix: str, state_dir: Path) -> tuple[BusConfig, dict[str, str]]:
+    """A cell of its own on a free loopback port, for ``tandem`` child processes: the
+    configuration to join it, and the environment that puts a child (its router and its
+    services) there, keys under ``prefix``, state in ``state_dir``."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    environment = dict(
+        os.environ,
+        TANDEM_CONNECT=endpoint,
+        TANDEM_LISTEN=endpoint,
+        TANDEM_PREFIX=prefix,
+        TANDEM_STATE_DIR=str(state_dir),
+    )
+    return BusConfig(connect=(endpoint,), listen=(), prefix=prefix), environment

@@ -20,6 +20,7 @@ from tandem.config import BusConfig, ConfigError
 ROUTER = "router"
 CA_FILE = "ca.pem"
 USERS_FILE = "users.txt"
+CONSOLE_USERS_FILE = "console-users.txt"
 
 
 class SecretsError(ConfigError):
@@ -45,6 +46,12 @@ class Secrets:
     def users(self) -> Path:
         """The router's dictionary: one ``user:password`` line per principal."""
         return self.directory / USERS_FILE
+
+    @property
+    def console_users(self) -> Path:
+        """The console page's logins (``tandem certs`` makes it, with an operator and a viewer
+        whose passwords are beside it)."""
+        return self.directory / CONSOLE_USERS_FILE
 
     def certificate(self, name: str) -> Path:
         """``name``'s certificate (the router's, or a principal's client certificate)."""

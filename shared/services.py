@@ -101,8 +101,11 @@ def _controller_arguments(options: LaunchOptions) -> tuple[str, ...]:
 
 
 def _console_arguments(options: LaunchOptions) -> tuple[str, ...]:
-    login = ("--login", f"{options.secrets}/console-users.txt") if options.secure else ()
-    return ("--task", options.task, *login)
+    if not options.secure:
+        return ("--task", options.task)
+    from tandem.security import CONSOLE_USERS_FILE
+
+    return ("--task", options.task, "--login", f"{options.secrets}/{CONSOLE_USERS_FILE}")
 
 
 BACKENDS = ("mujoco", "kinematic")

@@ -1,10 +1,13 @@
-"""The screwing cooperation end to end: router, every service and the simulated human, as
-real processes, through ``tandem demo``."""
+"""The screwing and table cooperations end to end: router, every service and the simulated
+human, as real processes, through ``tandem demo``."""
 
 from __future__ import annotations
 
+import itertools
+import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from support.bus import health
@@ -64,6 +67,61 @@ def test_human_takes_the_h5_branch(tmp_path: Path, backend: str, sim_time: bool)
     assert summary["solved"] is True
     assert summary["plan_executed"] == ["h8", "h5", "h3", "h2", "h1"]
     assert "ambiguous" in summary["modes"]
+    # the screw the person put in the plate's hole is there; on the kinematic backend the
+    # driver drives it fully in (on MuJoCo the welded driver's tip lags the hand: it turns
+    # the screw little, docs/human.md)
+    seated = summary["objects_seated"]["screw"]
+    assert seated["attached_to"] == "plate", seated
+    if backend == "kinematic":
+        assert seated["driven"] == 1.0, seated
+    screw, plate = (np.array(summary["object_positions"][name]) for name in ("screw", "plate"))
+    hole = math.hypot(0.04, 0.005 - 0.015 * seated["driven"])  # the seat on the plate, sunk
+    assert abs(float(np.linalg.norm(screw - plate)) - hole) < 0.01, (screw, plate)
+
+
+TABLE_RUNS = {
+    # the robot alone (the authors' optimum): both legs connected directly
+    "robot-alone": ("", ["h0", "h2", "h7", "h31"], [], {"leg1": 0.0, "leg2": 0.0}),
+    # the person takes leg 1 as soon as the tabletop is in place, as the robot sets off for
+    # it: the robot stops, and the person sets the leg in its slot and screws it in by hand
+    "leg1-alone": (
+        "PickUpLeg1@h5_human,ScrewLeg1",
+        ["h0", "h5_human", "h7", "h31"],
+        ["pick_up", "put_down", "screwing"],
+        {"leg1": 1.0, "leg2": 0.0},
+    ),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("run", "backend"),
+    [("robot-alone", "kinematic"), ("leg1-alone", "kinematic"), ("leg1-alone", "mujoco")],
+)
+def test_the_table_assembly_with_and_without_the_person(
+    tmp_path: Path, run: str, backend: str
+) -> None:
+    """The table task end to end (the kinematic backend under simulated time, MuJoCo on the
+    wall clock): the legs end in their slots on the assembled tabletop, a leg the person
+    connected screwed fully in."""
+    sequence, plan, gestures, driven = TABLE_RUNS[run]
+    code, summary, log = run_demo(
+        tmp_path,
+        *("--task", "table", "--backend", backend, "--human-sequence", sequence),
+        sim_time=backend == "kinematic",
+    )
+    assert code == 0, log[-4000:]
+    assert summary["solved"] is True
+    assert summary["plan_executed"] == plan
+    assert summary["human_actions"] == gestures
+    assert "null" not in summary["modes"]
+    cancelled = [c for c in summary["robot_commands"] if c["status"] == "cancelled"]
+    assert len(cancelled) == (1 if gestures else 0), summary["robot_commands"]
+    seated = summary["objects_seated"]
+    for leg, fraction in driven.items():
+        assert seated[leg]["attached_to"] == "tabletop", seated
+        assert seated[leg]["driven"] == pytest.approx(fraction, abs=1e-6), seated
+    assert summary["object_positions"]["tabletop"] == pytest.approx([0.78, 0.0, -0.19], abs=0.01)
 
 
 @pytest.mark.slow
@@ -117,7 +175,11 @@ def test_the_same_person_and_seed_give_the_same_run(tmp_path: Path) -> None:
     first, second = runs
     for field in ("human_actions", "plan_executed", "modes"):
         assert first[field] == second[field], field
-    assert [c["command"] for c in first["robot_commands"]] == [
-        c["command"] for c in second["robot_commands"]
+    # a step offered again (its command a step or two later in cell time, as messages between
+    # the planner and the controller are not held by the lockstep) counts once
+    commands = [
+        [name for name, _ in itertools.groupby(c["command"] for c in run["robot_commands"])]
+        for run in runs
     ]
+    assert commands[0] == commands[1], [run["robot_commands"] for run in runs]
     assert first["makespan_s"] == pytest.approx(second["makespan_s"], abs=0.5)

@@ -7,6 +7,7 @@ from typing import Literal
 
 import numpy as np
 import pytest
+from msgspec.structs import replace
 
 from tandem.errors import TandemError
 from tandem.human import (
@@ -128,6 +129,7 @@ def test_the_person_acts_on_its_turn_in_the_planners_hyperarc_and_moves_on_once_
         "entries": 2.0,
         "current": "Screwing",
         "acting": False,
+        "busy": True,  # the pick-up's motion goes on after HAR recognised it
         "person": "person-1007",
         "misses": 0.0,
         "insertions": 0.0,
@@ -175,3 +177,17 @@ def test_a_retried_pick_up_that_took_hold_puts_the_object_back_first() -> None:
         now += 0.05
         person.step(now)
     assert [p.kind for p in actor.performed[:3]] == ["take", "return", "take"]
+
+
+def test_an_entry_of_a_named_hyperarc_starts_as_soon_as_that_hyperarc_is_active() -> None:
+    """``PickUp@h5`` is the person's own choice of branch: taken once h5 is open, even while
+    the plan has the robot act (no human action suggested)."""
+    person, actor = performer("PickUp@h5")
+    see_the_cell(actor)
+    robot_turn = state(1, agent="left_arm", hyperarc="h8")
+    person.on_state(robot_turn)
+    person.step(0.1)
+    assert not person.acting  # h5 is not open yet
+    person.on_state(replace(robot_turn, seq=2, hyperarcs={"h5": "active"}))
+    person.step(0.2)
+    assert person.acting and actor.action == "PickUp" and actor.changes[-1][2] == "screw"

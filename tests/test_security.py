@@ -27,6 +27,7 @@ from tandem.certs import make_secrets
 from tandem.cli import main
 from tandem.compose import compose_document
 from tandem.config import BusConfig, ConfigError
+from tandem.console.sessions import load_users, password_file
 from tandem.launcher import die_with_parent
 from tandem.messages import TOPICS, Gesture, ImuBatch, JointCommand, RobotCommand
 from tandem.security import Secrets, SecureCell, secure_cell
@@ -248,12 +249,20 @@ def test_the_secure_compose_override_mounts_only_each_ones_secrets(tmp_path: Pat
         mounted = {mount["target"] for mount in container["secrets"]}
         expected = {"ca.pem", f"{principal}.pem", f"{principal}.key"}
         expected |= {"users.txt"} if principal == "router" else {f"{principal}.password"}
+        expected |= {"console-users.txt"} if principal == "console" else set()
         assert mounted == expected, name
         for mount in container["secrets"]:
             assert files[mount["source"]]["file"] == f".tandem/secrets/{mount['target']}"
-            assert f"/run/secrets/{mount['target']}" in environment.values()
+            used = [*environment.values(), *container.get("command", [])]
+            assert f"/run/secrets/{mount['target']}" in used
         if principal != "router":
             assert environment["TANDEM_CONNECT"] == "tls/router:7447"
+    # the console's page asks for a login; the rest of its command is the base file's
+    console = compose_document()["services"]["console"]["command"]
+    login = ["--login", "/run/secrets/console-users.txt"]
+    assert override["services"]["console"]["command"] == [*console, *login]
+    others = [c for n, c in override["services"].items() if n not in ("console", "router")]
+    assert all("command" not in container for container in others)
 
 
 # --- secrets --------------------------------------------------------------------------------
@@ -281,6 +290,11 @@ def test_certs_are_private_verifiable_and_never_overwritten(
     users = dict(line.split(":") for line in layout.users.read_text().splitlines())
     assert set(users) == set(NAMES)
     assert users["har"] == layout.password("har").read_text().strip()
+    logins = load_users(layout.console_users)  # the console's page: an operator, a viewer
+    assert {user.role for user in logins.values()} == {"operator", "viewer"}
+    operator = password_file(layout.console_users, "operator").read_text().strip()
+    assert logins["operator"].accepts(operator)
+    assert stat.S_IMODE(layout.console_users.stat().st_mode) == 0o600
     before = layout.password("har").read_text()
     capsys.readouterr()
     assert main(["certs", "--out", str(out)]) == 2
@@ -288,6 +302,7 @@ def test_certs_are_private_verifiable_and_never_overwritten(
     assert layout.password("har").read_text() == before
     assert main(["certs", "--out", str(out), "--force"]) == 0
     assert layout.password("har").read_text() != before
+    assert not load_users(layout.console_users)["operator"].accepts(operator)
 
 
 def test_unusable_secrets_are_named_and_nothing_starts(

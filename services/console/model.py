@@ -2,9 +2,10 @@
 
 :class:`ConsoleModel` keeps what the page shows: the planner's state and the suggestion, what
 the person is asked and why the robot waits, a timeline of gestures, robot commands and
-feedback and mode changes, each service's liveliness and status, and the objects of the cell
-seen from above. Every input returns the updates for the page (JSON-ready dicts with a
-``type``), and :meth:`ConsoleModel.snapshot` gives the whole picture to a page that connects.
+feedback and mode changes, each service's liveliness and status, and the cell in 3D: Baxter's
+arms from the joint states, the objects, the person's hand and forearm. Every input returns
+the updates for the page (JSON-ready dicts with a ``type``), and
+:meth:`ConsoleModel.snapshot` gives the whole picture to a page that connects.
 It never reads the clock: every input comes with ``now``, a monotonic time [s].
 """
 
@@ -13,9 +14,13 @@ from __future__ import annotations
 from collections import deque
 from typing import Any
 
+from tandem.baxter import ARMS
+from tandem.kinematics import BaxterLinks
 from tandem.messages import (
+    BackendDescription,
     Gesture,
     HumanHand,
+    JointState,
     PlannerState,
     RobotCommand,
     RobotFeedback,
@@ -32,7 +37,22 @@ Update = dict[str, Any]
 TIMELINE_LENGTH = 300
 """Timeline entries kept (the oldest go first)."""
 CELL_PERIOD_S = 0.2
-"""The top view of the cell is sent at most this often [s]."""
+"""The view of the cell is sent at most this often [s]."""
+ARM_CHAIN = (
+    "arm_mount",
+    "upper_shoulder",
+    "lower_shoulder",
+    "upper_elbow",
+    "lower_elbow",
+    "upper_forearm",
+    "lower_forearm",
+    "wrist",
+    "hand_link",
+    "gripper_base_link",
+)
+"""Baxter's links (``<arm>_<link>``) from the torso to the gripper, drawn as one line."""
+FINGERS = ("l_finger", "r_finger")
+"""Each gripper's fingers (``<a>_gripper_<finger>`` to its ``_tip``, ``a`` the arm's initial)."""
 STATUS_STALE_S = 3.0
 """A process without a liveliness token (the launcher) counts as down when its status is
 older than this [s]."""
@@ -58,6 +78,10 @@ class ConsoleModel:
         self.services: dict[str, dict[str, Any]] = {name: _unseen(name) for name in services}
         self.objects: list[dict[str, Any]] = []
         self.hand: dict[str, Any] | None = None
+        self.robot: dict[str, Any] | None = None
+        self.table_height: float | None = None
+        self._links: BaxterLinks | None = None  # built with the first joint state
+        self._joint_state: JointState | None = None
         self._cell_sent_at = float("-inf")
         self._commands: dict[str, RobotCommand] = {}
         self._event_seq = 0
@@ -158,12 +182,13 @@ class ConsoleModel:
         return updates
 
     def on_objects(self, objects: WorldObjects, now: float) -> list[Update]:
-        """The objects of the cell, for the top view; at most every :data:`CELL_PERIOD_S`."""
+        """The objects of the cell, for its view; at most every :data:`CELL_PERIOD_S`."""
         self.objects = [
             {
                 "name": pose.name,
                 "x": round(pose.position[0], 4),
                 "y": round(pose.position[1], 4),
+                "z": round(pose.position[2], 4),
                 "held_by": pose.held_by,
             }
             for pose in objects.objects
@@ -171,24 +196,69 @@ class ConsoleModel:
         return self._cell_update(now)
 
     def on_hand(self, hand: HumanHand, now: float) -> list[Update]:
-        """The person's hand and forearm, for the top view; at most every
+        """The person's hand and forearm, for the view of the cell; at most every
         :data:`CELL_PERIOD_S` together with the objects."""
         self.hand = {
             "person": hand.person,
             "x": round(hand.wrist[0], 4),
             "y": round(hand.wrist[1], 4),
+            "z": round(hand.wrist[2], 4),
             "elbow_x": round(hand.elbow[0], 4),
             "elbow_y": round(hand.elbow[1], 4),
+            "elbow_z": round(hand.elbow[2], 4),
             "grip": hand.grip,
             "action": hand.action,
         }
         return self._cell_update(now)
 
+    def on_joint_state(self, state: JointState, now: float) -> list[Update]:
+        """Baxter's joints, for the view of the cell: its links are worked out only when the
+        view is sent (at most every :data:`CELL_PERIOD_S`)."""
+        self._joint_state = state
+        return self._cell_update(now)
+
+    def on_description(self, description: BackendDescription) -> list[Update]:
+        """The backend's description: the table's height for the view."""
+        self.table_height = description.table_height
+        return [self._cell()]
+
     def _cell_update(self, now: float) -> list[Update]:
         if now - self._cell_sent_at < CELL_PERIOD_S:
             return []
         self._cell_sent_at = now
-        return [{"type": "cell", "objects": self.objects, "hand": self.hand}]
+        if self._joint_state is not None:
+            self.robot = self._robot(self._joint_state)
+            self._joint_state = None
+        return [self._cell()]
+
+    def _robot(self, state: JointState) -> dict[str, Any]:
+        """Each arm's links as a line of [x, y, z] points [m], and its two fingers as lines
+        from the gripper's base to their tips."""
+        if self._links is None:
+            self._links = BaxterLinks()
+        poses = {name: pose.translation for name, pose in self._links.poses(state)}
+
+        def point(link: str) -> list[float]:
+            return [round(float(value), 4) for value in poses[link]]
+
+        robot: dict[str, Any] = {"head": [point("torso"), point("head")]}
+        for arm in ARMS:
+            robot[arm] = [point(f"{arm}_{link}") for link in ARM_CHAIN]
+            gripper = f"{arm[0]}_gripper"
+            robot[f"{arm}_fingers"] = [
+                [point(f"{arm}_gripper_base_link"), point(f"{gripper}_{finger}_tip")]
+                for finger in FINGERS
+            ]
+        return robot
+
+    def _cell(self) -> Update:
+        return {
+            "type": "cell",
+            "objects": self.objects,
+            "hand": self.hand,
+            "robot": self.robot,
+            "table_height": self.table_height,
+        }
 
     def note(self, who: str, text: str, now: float) -> list[Update]:
         """An entry of the console's own (an operator's control) in the timeline."""
@@ -201,7 +271,7 @@ class ConsoleModel:
         updates: list[Update] = [
             {"type": "graph", "layout": None if self.layout is None else self.layout.as_dict()},
             self._state_update(),
-            {"type": "cell", "objects": self.objects, "hand": self.hand},
+            self._cell(),
         ]
         updates += [{"type": "service", "service": dict(row)} for row in self.services.values()]
         updates += list(self.timeline)

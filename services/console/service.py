@@ -1,14 +1,15 @@
 """``tandem run console`` (also ``tandem console``): the operator console on the bus.
 
 An adapter: planner states and suggestions, gestures, robot commands and feedback, the
-objects of the cell, liveliness and the services' status replies go to one
-:class:`~.model.ConsoleModel` with the time, on the service thread; its updates go to every
-page (:class:`~.web.WebServer`). A page's controls are checked (:func:`~.controls.parse_control`)
-on the server's thread and carried out in order on a thread of their own (they query the
-planner, which may take up to :data:`QUERY_S`); the status poller asks ``*/status`` every
-``--status-period`` seconds on another. A stop goes ahead of them, on a thread of its own: it
-pauses the planner (so that it does not send the cancelled step again), then publishes
-``stop`` for both arms.
+objects of the cell, Baxter's joint states, the person's hand, the backend's description,
+liveliness and the services' status replies go to one :class:`~.model.ConsoleModel` with the
+time, on the service thread; its updates go to every page (:class:`~.web.WebServer`). A
+page's controls are checked (:func:`~.controls.parse_control`) on the server's thread and
+carried out in order on a thread of their own (they query the planner, which may take up to
+:data:`QUERY_S`); the status poller asks ``*/status`` every ``--status-period`` seconds on
+another, and the backend's description until it has it. A stop goes ahead of them, on a
+thread of its own: it pauses the planner (so that it does not send the cancelled step
+again), then publishes ``stop`` for both arms.
 """
 
 from __future__ import annotations
@@ -27,8 +28,10 @@ from tandem.bus import Bus, NoReply
 from tandem.clock import Clock
 from tandem.messages import (
     TOPICS,
+    BackendDescription,
     Gesture,
     HumanHand,
+    JointState,
     PlannerState,
     RobotCommand,
     RobotFeedback,
@@ -56,7 +59,7 @@ PORT_VARIABLE = "TANDEM_CONSOLE_PORT"
 QUERY_S = 1.0
 """How long a control waits for the planner's reply [s]."""
 STOP_PAUSE_S = 0.1
-"""How long a stop waits for the planner's pause before it goes out anyway [s]."""
+"""How long a stop's reply waits for the planner's answer to its pause [s]."""
 
 
 class ConsoleService(Service):
@@ -184,6 +187,7 @@ class ConsoleService(Service):
         self.on(TOPICS.robot_feedback, self.on_feedback)
         self.on(TOPICS.world_objects, self.on_objects)
         self.on(TOPICS.human_hand, self.on_hand)
+        self.on(TOPICS.joint_state, self.on_joint_state)
         self.on_liveliness(self.on_alive)
         self.web.start()
         log.info("console on %s", self.web.address)
@@ -240,6 +244,14 @@ class ConsoleService(Service):
         with self.lock:
             self._apply(self.model.on_hand(hand, self.now()))
 
+    def on_joint_state(self, state: JointState, key: str) -> None:
+        with self.lock:
+            self._apply(self.model.on_joint_state(state, self.now()))
+
+    def on_description(self, description: BackendDescription, key: str) -> None:
+        with self.lock:
+            self._apply(self.model.on_description(description))
+
     def on_alive(self, alive: bool, name: str) -> None:
         with self.lock:
             self._apply(self.model.on_alive(name, alive, self.now()))
@@ -277,19 +289,21 @@ class ConsoleService(Service):
         self._controls.put((control, reply))
 
     def _stop_now(self, control: Control, reply: Reply) -> None:
-        """Pauses the planner, then stops both arms. In this order: the planner takes the
-        pause before the controller's report that the step was cancelled, which it would
-        otherwise answer by sending the step again. A planner that does not answer within
-        :data:`STOP_PAUSE_S` (gone, or frozen: it sends nothing either) delays the stop no
-        longer."""
-        try:
-            self.bus.query_one(TOPICS.planner_pause, STOP_PAUSE_S)
-            paused = "the planner paused"
-        except NoReply as error:
-            paused = f"the planner not paused ({error})"
+        """Pauses the planner, then stops both arms, without waiting for the planner's
+        answer in between: the pause is sent first, and the planner takes its queries and
+        reports in the order they come, so it takes the pause before the controller's report
+        that the step was cancelled (which it would otherwise answer by sending the step
+        again). A planner that does not answer within :data:`STOP_PAUSE_S` (gone, or
+        frozen: it sends nothing either) is said so in the reply."""
+        pause = self.bus.ask(TOPICS.planner_pause, STOP_PAUSE_S)
         self.command_publisher.put(
             RobotCommand(id=f"console-stop-{next(self._stop_ids)}", command="stop", arm="both")
         )
+        try:
+            self.bus.first_reply(TOPICS.planner_pause, pause(), STOP_PAUSE_S)
+            paused = "the planner paused"
+        except NoReply as error:
+            paused = f"the planner not paused ({error})"
         self.controls_done += 1
         text = f"stop: both arms stopped, {paused}"
         self._inbox.put((self.on_note, text, "console/control"))
@@ -350,7 +364,14 @@ class ConsoleService(Service):
         return [] if state is None else sorted({blocked.agent for blocked in state.blocked})
 
     def _poll_status(self) -> None:
+        described = False
         while not self._stopping.wait(self.status_period_s):
-            for _, status in self.bus.query(TOPICS.status, min(0.5, self.status_period_s)):
+            wait_s = min(0.5, self.status_period_s)
+            for _, status in self.bus.query(TOPICS.status, wait_s):
                 if isinstance(status, ServiceStatus):
                     self._inbox.put((self.on_status, status, "status"))
+            if not described:
+                with contextlib.suppress(NoReply):
+                    description = self.bus.query_one(TOPICS.describe, wait_s)
+                    self._inbox.put((self.on_description, description, "describe"))
+                    described = True

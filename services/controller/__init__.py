@@ -2,10 +2,10 @@
 activation, a strict cascade of QPs (DAQP or ProxQP), the paper's robot commands, the
 control step (:class:`ControlLoop`) and the ``controller`` service that runs it on the bus."""
 
-from .acceleration_limit import ACCELERATION_LIMIT, AccelerationLimit
+from .acceleration_limit import ACCELERATION_LIMIT, STOP_ACCELERATION_LIMIT, AccelerationLimit
 from .arm_clearance_task import ArmClearanceTask
 from .cascade import Cascade, CascadeResult
-from .cell import GRIPPER_DOWN, Cell, Grasp, se3_from_pose
+from .cell import GRIPPER_DOWN, Cell, Grasp, grasp_rotation, se3_from_pose
 from .commander import (
     CLOSED_FULLY,
     CONTACT_LOST_AFTER_S,
@@ -49,6 +49,15 @@ from .pose_task import PoseTask, pose_error, saturate
 from .posture_task import PostureTask
 from .proxqp_solver import ProxqpSolver
 from .reach import Reach, ReachChecker
+from .reach_worker import (
+    InlineReach,
+    ProcessReach,
+    ReachAnswer,
+    ReachCheck,
+    ReachJob,
+    ReachWorker,
+    run_checks,
+)
 from .relative_pose_task import RelativePoseTask
 from .robot_spheres import ROBOT_SPHERES, RobotSphere, SphereTravel
 from .separation import DEFAULT_SEPARATION, SeparationLimits, protective_distance
@@ -79,6 +88,7 @@ __all__ = [
     "ROBOT_SPHERES",
     "STALE_AFTER_S",
     "STALE_WAIT_S",
+    "STOP_ACCELERATION_LIMIT",
     "AccelerationLimit",
     "ArmClearanceTask",
     "Arrival",
@@ -105,6 +115,7 @@ __all__ = [
     "HierarchicalSolver",
     "Hierarchy",
     "InequalityTask",
+    "InlineReach",
     "JointLimitTask",
     "LinkTableTask",
     "ManipulabilityTask",
@@ -113,13 +124,18 @@ __all__ = [
     "PersonTracker",
     "PoseTask",
     "PostureTask",
+    "ProcessReach",
     "ProxqpSolver",
     "QPProblem",
     "QPSolution",
     "QPSolver",
     "QPSolverError",
     "Reach",
+    "ReachAnswer",
+    "ReachCheck",
     "ReachChecker",
+    "ReachJob",
+    "ReachWorker",
     "RelativePoseTask",
     "Report",
     "RobotCommandRejected",
@@ -133,12 +149,14 @@ __all__ = [
     "TableTask",
     "TaskRows",
     "Tolerances",
+    "grasp_rotation",
     "inactive_rows",
     "manipulability",
     "offer_point",
     "palm_position",
     "pose_error",
     "protective_distance",
+    "run_checks",
     "saturate",
     "se3_from_pose",
     "smooth_step",

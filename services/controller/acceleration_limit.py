@@ -6,12 +6,17 @@ import numpy as np
 
 from .errors import ControlTaskError
 
-__all__ = ["ACCELERATION_LIMIT", "AccelerationLimit"]
+__all__ = ["ACCELERATION_LIMIT", "STOP_ACCELERATION_LIMIT", "AccelerationLimit"]
 
 ACCELERATION_LIMIT = 4.0
 """Default joint acceleration limit [rad/s^2]. Baxter's URDF and SDK give none; at this rate
 a joint stops from 0.6 rad/s, about the fastest the pose task's 0.25 m/s cap asks of an arm
 joint, within the separation monitoring's stopping time of 0.15 s."""
+
+STOP_ACCELERATION_LIMIT = 15.0
+"""Default deceleration of an operator's stop [rad/s^2]: a joint under a ``stop`` command
+may slow towards zero this fast (from 0.6 rad/s in 40 ms), and speed up no faster than
+:data:`ACCELERATION_LIMIT`. A stop trades smoothness for a shorter stopping distance."""
 
 
 class AccelerationLimit:
@@ -22,19 +27,34 @@ class AccelerationLimit:
     limit asks to brake harder than the limit allows), the acceleration limit wins and the
     velocity is the one nearest the joint-limit bounds.
 
+    Joints marked in :attr:`stopping` may in addition slow towards zero at up to
+    ``stop_limit``: an operator's stop.
+
     Args:
         limit: [rad/s^2], one for every joint or one per joint.
+        stop_limit: [rad/s^2], the stopping joints' deceleration; at least ``limit``.
 
     Raises:
-        ControlTaskError: On a limit that is not finite and > 0.
+        ControlTaskError: On a limit that is not finite and > 0, or a stop limit under it.
     """
 
     name = "acceleration"
 
-    def __init__(self, limit: float | np.ndarray = ACCELERATION_LIMIT) -> None:
+    def __init__(
+        self,
+        limit: float | np.ndarray = ACCELERATION_LIMIT,
+        stop_limit: float = STOP_ACCELERATION_LIMIT,
+    ) -> None:
         self.limit = np.asarray(limit, dtype=float)
         if self.limit.ndim > 1 or not np.all(np.isfinite(self.limit)) or np.any(self.limit <= 0):
             raise ControlTaskError(f"acceleration limit {limit}: need finite values > 0 rad/s^2")
+        if not np.isfinite(stop_limit) or np.any(stop_limit < self.limit):
+            raise ControlTaskError(
+                f"stop acceleration limit {stop_limit}: need a finite value at least the "
+                f"acceleration limit {limit} rad/s^2"
+            )
+        self.stop_limit = float(stop_limit)
+        self.stopping: np.ndarray | None = None  # joints under a stop (bool per joint)
 
     def bounds(
         self, lower: np.ndarray, upper: np.ndarray, previous: np.ndarray, dt: float
@@ -42,6 +62,11 @@ class AccelerationLimit:
         """``[lower, upper]`` [rad/s] narrowed to within one step of ``previous`` [rad/s]."""
         reach = self.limit * dt
         slowest, fastest = previous - reach, previous + reach
+        if self.stopping is not None:  # a stopping joint may also reach the speed nearest 0
+            stop_reach = self.stop_limit * dt
+            nearest_zero = np.clip(0.0, previous - stop_reach, previous + stop_reach)
+            slowest = np.where(self.stopping, np.minimum(slowest, nearest_zero), slowest)
+            fastest = np.where(self.stopping, np.maximum(fastest, nearest_zero), fastest)
         narrowed_lower = np.minimum(np.maximum(lower, slowest), fastest)
         narrowed_upper = np.maximum(np.minimum(upper, fastest), slowest)
         return narrowed_lower, np.maximum(narrowed_upper, narrowed_lower)

@@ -253,7 +253,7 @@ class _Person:
         message = HumanHand(
             stamp=now,
             person=PERSON,
-            wrist=(*wrist.tolist(), 0.0, 0.0, 0.0, 1.0),
+            wrist=(float(wrist[0]), float(wrist[1]), float(wrist[2]), 0.0, 0.0, 0.0, 1.0),
             elbow=tuple((wrist + np.array([FOREARM_M, 0.0, 0.0])).tolist()),
             palm_offset=PALM_OFFSET_M,
             hand_radius=HAND_RADIUS_M,

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import itertools
+import math
+from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -16,11 +18,16 @@ __all__ = [
     "GRIPPER_DOWN",
     "Cell",
     "Grasp",
+    "grasp_rotation",
     "se3_from_pose",
 ]
 
-# Gripper frame orientation for a grasp: z (the approach axis) pointing down.
+# Gripper frame orientation for a grasp of an object at yaw 0: z (the approach axis)
+# pointing down, y (the fingers' closing axis) along world y.
 GRIPPER_DOWN = pin.Quaternion(0.0, 0.0, 1.0, 0.0).toRotationMatrix()  # (w, x, y, z)
+HORIZONTAL = 0.1
+"""An object axis whose horizontal part is shorter than this (a unit vector's) is taken as
+vertical: the grasp axis is then the object's x axis turned by 90 degrees."""
 
 
 class Grasp(NamedTuple):
@@ -77,13 +84,80 @@ class Cell:
         if name not in self.grasp_points:
             raise CellError(f"object {name!r} has no grasp point (it cannot be grasped)")
 
-    def grasp(self, name: str, pose: ObjectPose, gripper_position: np.ndarray) -> Grasp:
-        """The grasp of object ``name`` at ``pose`` nearest to ``gripper_position`` [m]."""
+    def grasp(
+        self,
+        name: str,
+        pose: ObjectPose,
+        gripper_position: np.ndarray,
+        gripper_rotation: np.ndarray | None = None,
+    ) -> Grasp:
+        """The grasp of object ``name`` at ``pose`` nearest to ``gripper_position`` [m], the
+        gripper turned as :meth:`grasp_rotation` says (the turn nearest ``gripper_rotation``
+        of the two that close the fingers along the object's grasp axis)."""
         self.check_object(name)
         placement = se3_from_pose((*pose.position, *pose.orientation), f"object {name!r}")
         points = [placement.act(point) for point in self.grasp_points[name]]
         nearest = int(np.argmin([np.linalg.norm(point - gripper_position) for point in points]))
-        return Grasp(pin.SE3(GRIPPER_DOWN, points[nearest]), nearest)
+        rotation = grasp_rotation(placement.rotation, gripper_rotation)
+        return Grasp(pin.SE3(rotation, points[nearest]), nearest)
+
+    def grasps(
+        self, name: str, pose: ObjectPose, grippers: Mapping[str, pin.SE3]
+    ) -> dict[str, Grasp]:
+        """A grasp of object ``name`` at ``pose`` for each gripper of ``grippers`` (arm ->
+        its placement now), at distinct grasp points: the assignment with the least total
+        distance from the grippers to their points. Raises CellError when the object has
+        fewer grasp points than grippers."""
+        self.check_object(name)
+        local = self.grasp_points[name]
+        arms = list(grippers)
+        if len(local) < len(arms):
+            raise CellError(
+                f"object {name!r} has {len(local)} grasp point(s): {len(arms)} grippers"
+                " cannot grasp it at distinct points"
+            )
+        placement = se3_from_pose((*pose.position, *pose.orientation), f"object {name!r}")
+        points = [placement.act(point) for point in local]
+        distance = [
+            [float(np.linalg.norm(point - grippers[arm].translation)) for point in points]
+            for arm in arms
+        ]
+        best = min(
+            itertools.permutations(range(len(points)), len(arms)),
+            key=lambda chosen: sum(distance[i][p] for i, p in enumerate(chosen)),
+        )
+        return {
+            arm: Grasp(
+                pin.SE3(grasp_rotation(placement.rotation, grippers[arm].rotation), points[p]),
+                p,
+            )
+            for arm, p in zip(arms, best, strict=True)
+        }
+
+
+def grasp_rotation(
+    object_rotation: np.ndarray, gripper_rotation: np.ndarray | None = None
+) -> np.ndarray:
+    """The gripper frame's rotation for a grasp of an object turned by ``object_rotation``
+    (world frame): approach axis pointing down, fingers closing along the object's grasp
+    axis, its y axis (as :data:`GRIPPER_DOWN` does at yaw 0) projected on the horizontal
+    (its x axis turned by 90 degrees when y is nearly vertical). The fingers are symmetric:
+    of the two turns that do this, the one nearest ``gripper_rotation`` (the wrist turns
+    least), or without it the one within 90 degrees of :data:`GRIPPER_DOWN`."""
+    y_axis, x_axis = object_rotation[:, 1], object_rotation[:, 0]
+    if math.hypot(y_axis[0], y_axis[1]) >= HORIZONTAL:
+        yaw = math.atan2(-y_axis[0], y_axis[1])  # y turned by yaw: (-sin, cos)
+    else:
+        yaw = math.atan2(x_axis[1], x_axis[0])
+    turns = [_about_z(yaw) @ GRIPPER_DOWN, _about_z(yaw + math.pi) @ GRIPPER_DOWN]
+    reference = GRIPPER_DOWN if gripper_rotation is None else gripper_rotation
+    angles = [float(np.linalg.norm(pin.log3(turn.T @ reference))) for turn in turns]
+    return turns[int(np.argmin(angles))]
+
+
+def _about_z(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def se3_from_pose(pose: Sequence[float], what: str = "pose") -> pin.SE3:

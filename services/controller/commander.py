@@ -17,9 +17,10 @@ hand, and which object a gripper found in contact at start-up holds.
 
 from __future__ import annotations
 
+import itertools
 import logging
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -34,7 +35,8 @@ from .dual_arm import DualArmController
 from .errors import CellError, ControllerError, RobotCommandRejected
 from .handover import DEFAULT_HANDOVER_LIMITS, Follower, HandoverLimits, offer_point, palm_position
 from .pose_task import pose_error
-from .reach import ReachChecker
+from .reach import Reach
+from .reach_worker import ReachAnswer, ReachCheck, ReachJob, ReachWorker
 
 __all__ = [
     "CLOSED",
@@ -68,6 +70,11 @@ IDENTIFY_DISTANCE_M = 0.05
 """At start-up, a gripper in contact holds the object with a grasp point this close [m]."""
 RETREAT_M = 0.10  # how far a gripper backs off along its approach axis after letting go
 BRAKING_RAD_S = 1e-3  # a holding arm whose joints all move slower than this [rad/s] is at rest
+SETTLE_S = 0.05
+"""A braked arm keeps holding where the joint states say it is for this long after its
+commanded velocity reached zero [s]: a state may be up to the loop's ``STALE_AFTER_S`` old,
+and the hold is then anchored where the arm stopped, not short of it (which the pose task
+would pull it back to)."""
 APPROACH_M = 0.10  # person to robot: the pre-grasp point, this far back along the approach axis
 HISTORY = 4096  # command ids remembered for re-sent commands
 NO_HAND = "no fresh hand pose on world/human_hand"
@@ -143,6 +150,24 @@ class _Action:
     missed_since: float | None = None
     on_object: bool = False
     note: str = ""
+    checks: list[tuple[str, pin.SE3]] = field(default_factory=list)
+    first: bool = False
+    choose: Callable[[int | None], None] | None = None
+    closures: dict[str, float] = field(default_factory=dict)
+    checking: bool = False
+
+
+@dataclass
+class _Move:
+    """A handover's move whose reach check is pending: ``point`` [m] proposed towards
+    ``goal`` [m], the gripper's ``target``, in ``phase``."""
+
+    action: _Action
+    arm: str
+    point: np.ndarray
+    target: pin.SE3
+    goal: np.ndarray
+    phase: str
 
 
 class Commander:
@@ -151,7 +176,8 @@ class Commander:
     Args:
         controller: The dual-arm hierarchy (its model is updated by :meth:`step`).
         cell: Named poses, objects and table of the backend.
-        reach: Reachability check of new targets.
+        reach: Where the reachability checks of new targets run (a worker: commands are
+            accepted or rejected when their check is answered, at a later step).
         default_timeout_s: Time allowed to a command that gives none [s].
         tolerances: Arrival tolerances.
         handover: How handovers follow the person's hand.
@@ -161,7 +187,7 @@ class Commander:
         self,
         controller: DualArmController,
         cell: Cell,
-        reach: ReachChecker,
+        reach: ReachWorker,
         default_timeout_s: float = 30.0,
         tolerances: Tolerances = DEFAULT_TOLERANCES,
         handover: HandoverLimits = DEFAULT_HANDOVER_LIMITS,
@@ -194,12 +220,18 @@ class Commander:
         self._no_contact_since: dict[str, float | None] = dict.fromkeys(ARMS)
         self._started = False
         self._braking: set[str] = set()  # holding arms not yet at rest
+        self._at_rest_since: dict[str, float] = {}  # braking arms commanded to rest [s]
+        self._tickets = itertools.count(1)
+        self._pending: dict[int, _Action] = {}  # reach ticket -> command waiting for it
+        self._moves: dict[int, _Move] = {}  # reach ticket -> handover move waiting for it
+        self._now = 0.0  # the time of the current step [s, monotonic]
 
     # --- the control loop's entry points ---------------------------------------------------
 
     def step(self, snapshot: Snapshot, commands: list[RobotCommand]) -> list[Report]:
         """Takes ``commands``, advances the running actions; returns feedback to publish."""
         self.model.update(snapshot.q)
+        self._now = snapshot.now
         if not self._started:  # first state: hold where the arms are, grippers as they are
             self._started = True
             for arm in ARMS:
@@ -207,10 +239,14 @@ class Commander:
                 closed = sensed.contact or sensed.closure >= GRASPED
                 self.closure[GRIPPERS[arm]] = CLOSED if closed else OPEN
                 self._hold(arm)
-        self._brake()
+        self._brake(snapshot.now)
         reports = self._follow_grippers(snapshot)
         for command in commands:
+            if any(a.command.id == command.id for a in self._pending.values()):
+                continue  # re-sent while its check is pending: answered when it is done
+            reports += self._supersede(command)
             reports += self._submit(command, snapshot)
+        reports += self._collect(snapshot)
         for action in {id(a): a for a in self.running.values()}.values():
             outcome = self._advance(action, snapshot)
             if outcome is not None:
@@ -219,10 +255,19 @@ class Commander:
 
     def fail_running(self, reason: str) -> list[Report]:
         """Fails every running action (stale joint state, ...); the arms then hold."""
-        reports = []
+        reports = [
+            self._record(Report(action.command.id, "failed", f"rejected: {reason}"))
+            for action in self._pending.values()
+        ]
+        self._pending.clear()
         for action in {id(a): a for a in self.running.values()}.values():
             reports.append(self._finish(action, "failed", reason))
         return reports
+
+    @property
+    def pending(self) -> list[str]:
+        """Ids of the commands whose reach check is pending, in arrival order."""
+        return [action.command.id for action in self._pending.values()]
 
     def hold_all(self) -> None:
         """Every arm holds its current gripper pose (after the state came back)."""
@@ -304,18 +349,84 @@ class Commander:
             reports = self._cancel(arms, f"stopped by {command.id}")
             for arm in arms:
                 self._hold(arm)
+                self.controller.stop(arm)
             return [*reports, self._record(Report(command.id, "succeeded"))]
         try:
             action = self._plan(command, arms, snapshot)
         except (RobotCommandRejected, CellError) as error:
             return [self._record(Report(command.id, "failed", f"rejected: {error}"))]
+        if not action.checks:
+            return self._accept(action)
+        ticket = next(self._tickets)
+        self._pending[ticket] = action
+        checks = tuple(
+            ReachCheck(arm, target.homogeneous, snapshot.q[self._indices[arm]].copy())
+            for arm, target in action.checks
+        )
+        self.reach.submit(ReachJob(ticket, checks, action.first, self.cell.table_height))
+        return []
+
+    def _accept(self, action: _Action) -> list[Report]:
+        """Starts ``action``: pre-empts what runs on its arms, sets its targets."""
+        command = action.command
+        arms = ARMS if command.arm == "both" else (command.arm,)
         reports = self._cancel((*arms, *action.arms), f"pre-empted by {command.id}")
         for arm in action.arms:
             self.running[arm] = action
+        self.closure.update(action.closures)
         self._apply_targets(action)
         reports.append(self._record(Report(command.id, "accepted")))
         reports.append(self._record(Report(command.id, "running")))
         return reports
+
+    def _supersede(self, command: RobotCommand) -> list[Report]:
+        """A new command (``stop`` too) cancels the commands pending on any of its arms."""
+        arms = set(ARMS if command.arm == "both" else (command.arm,))
+        reports = []
+        for ticket, action in list(self._pending.items()):
+            pending = action.command
+            if arms & {*action.arms, *(ARMS if pending.arm == "both" else (pending.arm,))}:
+                del self._pending[ticket]  # its answer is dropped when it comes
+                reason = f"superseded by {command.id} before its reach check finished"
+                reports.append(self._record(Report(pending.id, "cancelled", reason)))
+        return reports
+
+    def _collect(self, snapshot: Snapshot) -> list[Report]:
+        """Answers of the reach worker: pending commands accepted or rejected, handover
+        moves taken or refused; pending commands past their timeout rejected."""
+        reports = []
+        for answer in self.reach.poll():
+            action = self._pending.pop(answer.ticket, None)
+            if action is not None:
+                reports += self._answered(action, answer)
+                continue
+            move = self._moves.pop(answer.ticket, None)
+            if move is not None:
+                self._moved(move, answer, snapshot)
+        for ticket, action in list(self._pending.items()):
+            if snapshot.now > action.deadline:
+                del self._pending[ticket]
+                timeout = action.command.timeout_s or self.default_timeout_s
+                reason = f"rejected: the reach check did not finish within {timeout:g} s"
+                reports.append(self._record(Report(action.command.id, "failed", reason)))
+        return reports
+
+    def _answered(self, action: _Action, answer: ReachAnswer) -> list[Report]:
+        """Accepts or rejects a pending command on its reach check's answer."""
+        command = action.command
+        if answer.error:
+            reason = f"rejected: reach check failed: {answer.error}"
+            return [self._record(Report(command.id, "failed", reason))]
+        reaches = answer.reaches
+        if action.first:
+            found = len(reaches) - 1 if reaches and reaches[-1].reachable else None
+            if action.choose is not None:
+                action.choose(found)
+        elif len(reaches) < len(action.checks) or not reaches[-1].reachable:
+            arm = action.checks[len(reaches) - 1][0]
+            reason = f"rejected: {self._unreachable(arm, reaches[-1])}"
+            return [self._record(Report(command.id, "failed", reason))]
+        return self._accept(action)
 
     def _plan(self, command: RobotCommand, arms: tuple[str, ...], snapshot: Snapshot) -> _Action:
         """Validates ``command`` and builds its action; raises RobotCommandRejected or CellError."""
@@ -342,11 +453,21 @@ class Commander:
             else:
                 self._plan_from_human(action, arms[0], snapshot)
             return action
-        for arm, target in action.targets.items():
-            unreachable = self._unreachable(arm, target, snapshot.q)
-            if unreachable is not None:
-                raise RobotCommandRejected(unreachable)
+        action.checks = [*action.targets.items(), *self._follower_targets(action)]
         return action
+
+    def _follower_targets(self, action: _Action) -> list[tuple[str, pin.SE3]]:
+        """Where the arms of ``action`` without a target of their own go: they follow an arm
+        with one through the relative pose of the object they share."""
+        leader = next((arm for arm in action.arms if arm in action.targets), None)
+        if leader is None:
+            return []
+        here = self.model.frame_pose(GRIPPER_FRAMES[leader])
+        return [
+            (arm, action.targets[leader] * here.actInv(self.model.frame_pose(GRIPPER_FRAMES[arm])))
+            for arm in action.arms
+            if arm not in action.targets
+        ]
 
     def _plan_grasp(self, action: _Action, snapshot: Snapshot) -> None:
         """``grasp``: every named gripper must be empty or already hold the object (a
@@ -354,7 +475,9 @@ class Commander:
         it stays closed where it is. When every one does, the action is over at once (phase
         ``held``, succeeded "already held"); else it is carried out by the empty ones only,
         which approach the object with their fingers open (``both`` with one gripper on the
-        object: the other grasps it too, the first keeps it)."""
+        object: the other grasps it too, the first keeps it). The named grippers get
+        distinct grasp points (:meth:`~tandem.controller.cell.Cell.grasps`), each turned to
+        the object's grasp axis."""
         name = action.command.object
         if name is None:
             raise RobotCommandRejected("grasp needs an object")
@@ -367,7 +490,7 @@ class Commander:
         free = tuple(arm for arm in action.arms if self.held[arm] is None)
         for arm in action.arms:
             if arm not in free:
-                self.closure[GRIPPERS[arm]] = CLOSED
+                action.closures[GRIPPERS[arm]] = CLOSED
         if not free:
             action.phase = "held"
             for arm in action.arms:
@@ -376,11 +499,12 @@ class Commander:
         pose = snapshot.objects.get(name)
         if pose is None:
             raise RobotCommandRejected(f"no pose of {name!r} from the backend yet")
+        grippers = {arm: self.model.frame_pose(GRIPPER_FRAMES[arm]) for arm in action.arms}
+        grasps = self.cell.grasps(name, pose, grippers)  # distinct points, holders' included
         action.arms = free
         for arm in free:  # the approach opens the fingers
-            self.closure[GRIPPERS[arm]] = OPEN
-            gripper = self.model.frame_pose(GRIPPER_FRAMES[arm]).translation
-            action.targets[arm] = self.cell.grasp(name, pose, gripper).target
+            action.closures[GRIPPERS[arm]] = OPEN
+            action.targets[arm] = grasps[arm].target
 
     def _plan_hold(self, action: _Action) -> _Action:
         """``hold``: close on the object; every arm's gripper must hold it or nothing."""
@@ -429,14 +553,18 @@ class Commander:
             candidates.append(offer_point(palm, self.handover))
         if named is not None:
             candidates.append(self._held_point(action, named))
-        start = here
-        for candidate in candidates:
-            candidate = self.handover.clamp(candidate)
-            if self._unreachable(arm, self._offer_target(action, candidate), snapshot.q) is None:
-                start = candidate
-                break
-        action.follower = Follower(self.handover, start, snapshot.now)
-        action.targets[arm] = self._offer_target(action, start)
+        candidates = [self.handover.clamp(candidate) for candidate in candidates]
+        action.checks = [(arm, self._offer_target(action, point)) for point in candidates]
+        action.first = True
+
+        def choose(found: int | None) -> None:
+            start = here if found is None else candidates[found]
+            action.follower = Follower(self.handover, start, self._now)
+            action.targets[arm] = self._offer_target(action, start)
+
+        action.choose = choose
+        if not candidates:
+            choose(None)
 
     def _plan_from_human(self, action: _Action, arm: str, snapshot: Snapshot) -> None:
         """Person to robot: the gripper must be empty; it goes above the object in the hand
@@ -464,15 +592,19 @@ class Commander:
         if pose is None:
             raise RobotCommandRejected(f"no pose of {name!r} from the backend yet")
         gripper = self.model.frame_pose(GRIPPER_FRAMES[arm])
-        grasp = self.cell.grasp(name, pose, gripper.translation).target
+        grasp = self.cell.grasp(name, pose, gripper.translation, gripper.rotation).target
         action.object, action.phase, action.rotation = name, "approach", grasp.rotation.copy()
-        self.closure[GRIPPERS[arm]] = OPEN  # the approach opens the fingers
+        action.closures[GRIPPERS[arm]] = OPEN  # the approach opens the fingers
         goal = self.handover.clamp(grasp.translation)
-        start = gripper.translation - self._approach_offset(action)
-        if self._unreachable(arm, self._take_target(action, goal), snapshot.q) is None:
-            start = goal
-        action.follower = Follower(self.handover, start, snapshot.now)
-        action.targets[arm] = self._take_target(action, start)
+        here = gripper.translation - self._approach_offset(action)
+        action.checks, action.first = [(arm, self._take_target(action, goal))], True
+
+        def choose(found: int | None) -> None:
+            start = here if found is None else goal
+            action.follower = Follower(self.handover, start, self._now)
+            action.targets[arm] = self._take_target(action, start)
+
+        action.choose = choose
 
     def _position_targets(
         self, command: RobotCommand, arms: tuple[str, ...]
@@ -490,11 +622,9 @@ class Commander:
             }
         raise RobotCommandRejected("position needs exactly one of pose and target")
 
-    def _unreachable(self, arm: str, target: pin.SE3, q: np.ndarray) -> str | None:
-        """Why ``arm`` cannot reach ``target`` from ``q``, or None when it can."""
-        reach = self.reach.check(arm, target, q[self._indices[arm]])
-        if reach.reachable:
-            return None
+    @staticmethod
+    def _unreachable(arm: str, reach: Reach) -> str:
+        """Why ``arm`` cannot reach its target, from the check's ``reach``."""
         return (
             f"{arm} arm cannot reach the target (stops {reach.position_error * 1e3:.0f}"
             f" mm, {reach.rotation_error:.2f} rad short within the limits)"
@@ -580,7 +710,8 @@ class Commander:
         sensed = self._sensed(snapshot, arm)
         if action.phase == "offer":  # robot to person: follow the hand until it pulls
             if not sensed.pulled:
-                if action.follower is not None and action.follower.due(snapshot.now):
+                follower = action.follower
+                if follower is not None and follower.due(snapshot.now) and not action.checking:
                     self._follow(action, arm, self._offer_goal(action, arm, snapshot), snapshot)
                 return None
             action.targets[arm] = self.model.frame_pose(GRIPPER_FRAMES[arm])  # stay, open
@@ -606,7 +737,7 @@ class Commander:
             follower = action.follower
             if follower is None:
                 return None
-            if follower.due(snapshot.now):
+            if follower.due(snapshot.now) and not action.checking:
                 pose = snapshot.objects.get(action.object or "")
                 goal = None if pose is None else self._grasp_point(action, arm, pose)
                 if goal is None:
@@ -647,8 +778,9 @@ class Commander:
     def _follow(
         self, action: _Action, arm: str, goal: np.ndarray | None, snapshot: Snapshot
     ) -> None:
-        """Moves the handover's followed point towards ``goal`` [m] within the limits, when a
-        move is due and the arm can reach it."""
+        """Proposes a move of the handover's followed point towards ``goal`` [m] within the
+        limits, when one is due: its reach check goes to the worker, and the move is taken
+        (or refused) when the answer comes (:meth:`_moved`)."""
         follower = action.follower
         if follower is None:
             return
@@ -663,15 +795,30 @@ class Commander:
             if action.command.direction == "to_human"
             else self._take_target(action, point)
         )
-        unreachable = self._unreachable(arm, target, snapshot.q)
-        if unreachable is not None:
-            follower.refuse(snapshot.now)
-            action.note = f"the point in front of the hand is out of reach: {unreachable}"
+        ticket = next(self._tickets)
+        self._moves[ticket] = _Move(action, arm, point, target, goal, action.phase)
+        action.checking = True
+        check = ReachCheck(arm, target.homogeneous, snapshot.q[self._indices[arm]].copy())
+        self.reach.submit(ReachJob(ticket, (check,), False, self.cell.table_height))
+
+    def _moved(self, move: _Move, answer: ReachAnswer, snapshot: Snapshot) -> None:
+        """Takes or refuses a handover move on its reach check's answer (nothing if the
+        action ended or changed phase meanwhile)."""
+        action, arm = move.action, move.arm
+        action.checking = False
+        follower = action.follower
+        if self.running.get(arm) is not action or action.phase != move.phase or follower is None:
             return
-        follower.accept(point, snapshot.now)
-        action.targets[arm] = target
-        self.controller.track(arm, target)
-        inside = self.handover.inside(goal)
+        if answer.error or not answer.reaches[-1].reachable:
+            follower.refuse(snapshot.now)
+            why = answer.error or self._unreachable(arm, answer.reaches[-1])
+            action.note = f"the point in front of the hand is out of reach: {why}"
+            return
+        follower.accept(move.point, snapshot.now)
+        action.targets[arm] = move.target
+        self.controller.track(arm, move.target)
+        action.on_object = follower.at(move.goal)
+        inside = self.handover.inside(move.goal)
         action.note = "" if inside else "the hand is beyond the handover's workspace box"
 
     def _offer_goal(self, action: _Action, arm: str, snapshot: Snapshot) -> np.ndarray | None:
@@ -806,16 +953,23 @@ class Commander:
         self._braking.add(arm)
 
     def _hold_here(self, arm: str) -> None:
-        """``arm`` holds where it is now: gripper pose and, in its null space, joints."""
-        self.controller.track(arm, self.model.frame_pose(GRIPPER_FRAMES[arm]))
+        """``arm`` holds where it is now: gripper pose and, in its null space, joints (the
+        pose task on at once: a hold brakes, and braking is never softened)."""
+        self.controller.track(arm, self.model.frame_pose(GRIPPER_FRAMES[arm]), smooth=False)
         self.controller.rest(arm, self.model.q[self._indices[arm]])
 
-    def _brake(self) -> None:
-        """Holding arms that still move hold where they are now, until at rest."""
+    def _brake(self, now: float) -> None:
+        """Holding arms that still move hold where they are now, until at rest and settled
+        (:data:`SETTLE_S`)."""
         for arm in list(self._braking):
             moving = np.abs(self.controller.velocity[self._indices[arm]]).max() > BRAKING_RAD_S
-            if arm in self.running or not moving:
+            if moving:
+                self._at_rest_since.pop(arm, None)
+            at_rest_since = self._at_rest_since.setdefault(arm, now)
+            if arm in self.running or (not moving and now - at_rest_since >= SETTLE_S):
                 self._braking.discard(arm)
+                self._at_rest_since.pop(arm, None)
+                self.controller.stop(arm, False)
             else:
                 self._hold_here(arm)
 

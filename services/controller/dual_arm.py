@@ -9,7 +9,7 @@ import pinocchio as pin
 
 from tandem.baxter import ARMS, GRIPPER_FRAMES
 
-from .acceleration_limit import ACCELERATION_LIMIT, AccelerationLimit
+from .acceleration_limit import ACCELERATION_LIMIT, STOP_ACCELERATION_LIMIT, AccelerationLimit
 from .arm_clearance_task import ArmClearanceTask
 from .cascade import Cascade, CascadeResult
 from .hierarchy import Hierarchy
@@ -26,6 +26,7 @@ from .separation_task import SeparationTask
 from .solver import QPSolver
 from .table_task import TableTask
 from .task import ControlTask
+from .transition import TRANSITION_S, TransitionBlend
 
 __all__ = ["DualArmController", "DualArmGains"]
 
@@ -44,6 +45,8 @@ class DualArmGains(NamedTuple):
             sphere, and the table top [m].
         arm_clearance: Gap kept between the two arms' spheres [m].
         joint_margin: Distance kept from the URDF joint limits [rad].
+        max_joint_acceleration: Every joint's acceleration limit [rad/s^2].
+        stop_acceleration: A stopping arm's joints' deceleration towards zero [rad/s^2].
     """
 
     pose_gain: float = 4.0
@@ -56,13 +59,15 @@ class DualArmGains(NamedTuple):
     arm_clearance: float = 0.03
     joint_margin: float = 0.02
     max_joint_acceleration: float = ACCELERATION_LIMIT
+    stop_acceleration: float = STOP_ACCELERATION_LIMIT
 
 
 DEFAULT_GAINS = DualArmGains()
 
 
 class DualArmController:
-    """Both arms of Baxter under one strict hierarchy, rebuilt when the active tasks change.
+    """Both arms of Baxter under one strict hierarchy, rebuilt when the active tasks change
+    (the change ramped in: :mod:`tandem.controller.transition`).
 
     Levels, highest first: joint limits (velocity bounds, with the velocity limits and the
     acceleration limits around the last commanded velocity); speed
@@ -78,6 +83,9 @@ class DualArmController:
         table_height: World z of the table top [m].
         gains: Tuning.
         separation: The protective separation distance's parameters.
+        transition_s: Time a pose or relative-pose task takes to ramp in or out when
+            :meth:`track`, :meth:`release` or :meth:`hold_object` switch it (0: at once)
+            [s]; see :mod:`tandem.controller.transition`.
     """
 
     def __init__(
@@ -87,6 +95,7 @@ class DualArmController:
         table_height: float,
         gains: DualArmGains = DEFAULT_GAINS,
         separation: SeparationLimits = DEFAULT_SEPARATION,
+        transition_s: float = TRANSITION_S,
     ) -> None:
         self.model = model
         self.gains = gains
@@ -94,7 +103,9 @@ class DualArmController:
         self.separation = SeparationTask(model, limits=separation)
         self.halted = ""
         self.joint_limits = JointLimitTask(margin=gains.joint_margin)
-        self.acceleration = AccelerationLimit(gains.max_joint_acceleration)
+        self.acceleration = AccelerationLimit(gains.max_joint_acceleration, gains.stop_acceleration)
+        self._stopping = np.zeros(model.size, dtype=bool)  # joints under an operator's stop
+        self.acceleration.stopping = self._stopping
         self.velocity = np.zeros(model.size)  # the last commanded [rad/s]
         self.safety: list[ControlTask] = []
         self.poses: dict[str, PoseTask] = {}
@@ -127,20 +138,23 @@ class DualArmController:
         self.posture = PostureTask(model, model.home(), gain=gains.posture_gain)
         self.tracking: set[str] = set()
         self.holding_with_both = False
-        self._hierarchy = self._build()
+        self.transitions = TransitionBlend(self._build(), transition_s)
 
-    def track(self, arm: str, target: pin.SE3) -> None:
-        """Drives ``arm``'s gripper frame to ``target`` (world frame)."""
+    def track(self, arm: str, target: pin.SE3, smooth: bool = True) -> None:
+        """Drives ``arm``'s gripper frame to ``target`` (world frame); a pose task switched
+        on ramps in, unless not ``smooth`` (a hold: braking is never softened). A new
+        target of a task already on takes effect at once."""
         self.poses[arm].set_target(target)
         if arm not in self.tracking:
             self.tracking.add(arm)
-            self._hierarchy = self._build()
+            self.transitions.switch(self._build(), smooth)
 
     def release(self, arm: str) -> None:
-        """Stops driving ``arm``'s gripper pose (the posture task then moves it)."""
+        """Stops driving ``arm``'s gripper pose (the posture task then moves it); the pose
+        task ramps out."""
         if arm in self.tracking:
             self.tracking.discard(arm)
-            self._hierarchy = self._build()
+            self.transitions.switch(self._build())
 
     def hold_object(self, held: bool) -> None:
         """Turns on (capturing the current relative placement) or off the relative-pose task."""
@@ -148,7 +162,7 @@ class DualArmController:
             self.relative.capture(self.model)
         if held != self.holding_with_both:
             self.holding_with_both = held
-            self._hierarchy = self._build()
+            self.transitions.switch(self._build())
 
     def rest(self, arm: str, posture: np.ndarray | None = None) -> None:
         """Sets the posture reference of ``arm``'s joints to ``posture`` [rad] (its seven
@@ -158,9 +172,15 @@ class DualArmController:
         target[indices] = self.model.home()[indices] if posture is None else posture
         self.posture.set_target(target)
 
+    def stop(self, arm: str, stopping: bool = True) -> None:
+        """While ``stopping``, ``arm``'s joints may slow towards zero at the stop
+        deceleration (an operator's stop); the other limits still apply."""
+        self._stopping[self.model.arm_indices(arm)] = stopping
+
     @property
     def hierarchy(self) -> Hierarchy:
-        return self._hierarchy
+        """The hierarchy of the last switch (the one ramping in, during a transition)."""
+        return self.transitions.newest
 
     def halt(self, reason: str) -> None:
         """A protective stop while ``reason`` is not empty: every step brakes towards zero
@@ -181,7 +201,7 @@ class DualArmController:
             if self.separation.person is not None:
                 reach = np.abs(self.velocity) + self.acceleration.limit * dt
                 self.separation.limit_speeds(np.minimum(reach, self.model.velocity_limit))
-            result = self.cascade.solve(self._hierarchy, self.model, dt, self.velocity)
+            result = self.transitions.solve(self.cascade, self.model, dt, self.velocity)
         self.velocity = result.velocity.copy()
         return result
 

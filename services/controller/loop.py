@@ -41,12 +41,11 @@ from tandem.messages import HumanHand, JointCommand, JointState, RobotCommand, W
 
 from .cell import Cell
 from .commander import Commander, Report, Snapshot
-from .daqp_solver import DaqpSolver
 from .dual_arm import DualArmController
 from .errors import CellError
 from .model import RobotModel
 from .person import PersonTracker
-from .reach import ReachChecker
+from .reach_worker import InlineReach, ReachWorker
 from .solver import QPSolver
 
 __all__ = [
@@ -157,6 +156,10 @@ class ControlLoop:
         model: The controlled joints (Baxter's 14 arm joints by default).
         require_person: Stop the robot until a person's pose has come (a cell whose person
             must be tracked); otherwise a cell without one is taken as fenced.
+        reach: Where the reach checks of new targets run: the service's
+            :class:`~tandem.controller.reach_worker.ProcessReach` (off the control thread);
+            by default :class:`~tandem.controller.reach_worker.InlineReach`, at once on the
+            caller's thread (in-process simulations on simulated time).
 
     Raises:
         CellError: The backend does not offer a joint of ``model``.
@@ -169,6 +172,7 @@ class ControlLoop:
         period_s: float,
         model: RobotModel | None = None,
         require_person: bool = False,
+        reach: ReachWorker | None = None,
     ) -> None:
         self.model = model if model is not None else RobotModel()
         missing = [joint for joint in self.model.joints if joint not in cell.joints]
@@ -177,9 +181,8 @@ class ControlLoop:
         self.cell = cell
         self.period_s = period_s
         self.controller = DualArmController(self.model, solver, cell.table_height)
-        self.commander = Commander(
-            self.controller, cell, ReachChecker(DaqpSolver(), cell.table_height)
-        )
+        self.reach = reach if reach is not None else InlineReach()
+        self.commander = Commander(self.controller, cell, self.reach)
         self.require_person = require_person
         self.person = PersonTracker()
         self.stats = ControlStats()
@@ -197,6 +200,10 @@ class ControlLoop:
         of the last step (negative: inside it), to the millimetre; None without a person."""
         nearest = self.controller.separation.nearest
         return None if nearest is None else round(nearest, 3)
+
+    def close(self) -> None:
+        """Ends the reach worker (a process, in the service)."""
+        self.reach.close()
 
     def running(self) -> list[str]:
         """Ids of the commands being carried out, sorted."""

@@ -10,6 +10,8 @@ import pinocchio as pin
 from tandem.baxter import ARM_JOINTS, GRIPPER_FRAMES
 
 from .cascade import Cascade
+from .dual_arm import DEFAULT_GAINS, DualArmGains
+from .errors import ControllerError
 from .hierarchy import Hierarchy
 from .joint_limit_task import JointLimitTask
 from .manipulability_task import ManipulabilityTask
@@ -37,18 +39,29 @@ class Reach(NamedTuple):
 
 
 class ReachChecker:
-    """Runs the arm's strict hierarchy (joint limits, table and dexterity, gripper pose,
-    posture) on a private one-arm model from the current configuration, in large steps, and
-    reports whether it converges: the target is reachable within the joint limits, above the
-    table and without losing dexterity.
+    """Runs the arm's part of the live hierarchy (joint limits, table clearance and
+    dexterity, gripper pose with its gain and speed caps, posture towards home, as a moving
+    arm's: the gains of
+    :class:`~tandem.controller.dual_arm.DualArmGains`) on a private one-arm model from the
+    given configuration, in steps of ``step_s``, and reports whether it converges: the
+    target is reachable within the joint limits, above the table and without losing
+    dexterity, by the controller as it is tuned.
 
     Args:
-        solver: QP solver (its own instance: the checker runs on the service thread).
+        solver: QP solver (its own instance: the checker runs off the control thread).
         table_height: World z of the table top [m].
         position_tolerance: Success distance [m].
         rotation_tolerance: Success rotation [rad].
-        iterations: Steps of the check (each a cascade solve of about 30 us).
-        manipulability_minimum: Dexterity threshold, as in the live hierarchy.
+        iterations: Most steps of the check (each a cascade solve of about 30 us).
+        manipulability_minimum: Dexterity threshold; ``gains.manipulability_minimum`` when
+            omitted.
+        gains: The live hierarchy's tuning.
+        step_s: Simulated time of one step [s]; ``iterations * step_s`` is the longest
+            motion the check follows (15 s by default: 1 m at the 0.25 m/s cap and the
+            settling after it fit several times).
+
+    Raises:
+        ControllerError: On tolerances, iterations or a step that are not > 0.
     """
 
     def __init__(
@@ -58,28 +71,52 @@ class ReachChecker:
         position_tolerance: float = 2e-3,
         rotation_tolerance: float = 2e-2,
         iterations: int = 150,
-        manipulability_minimum: float = 0.01,
+        manipulability_minimum: float | None = None,
+        gains: DualArmGains = DEFAULT_GAINS,
+        step_s: float = 0.1,
     ) -> None:
+        if min(position_tolerance, rotation_tolerance, iterations, step_s) <= 0:
+            raise ControllerError(
+                f"reach check: tolerances {position_tolerance}, {rotation_tolerance},"
+                f" iterations {iterations} and step {step_s} must be > 0"
+            )
         self.models = {arm: RobotModel(ARM_JOINTS[arm]) for arm in ARM_JOINTS}
         self.cascade = Cascade(solver)
         self.table_height = table_height
         self.position_tolerance = position_tolerance
         self.rotation_tolerance = rotation_tolerance
         self.iterations = iterations
-        self.manipulability_minimum = manipulability_minimum
+        self.gains = gains
+        self.manipulability_minimum = (
+            gains.manipulability_minimum
+            if manipulability_minimum is None
+            else manipulability_minimum
+        )
+        self.step_s = step_s
 
-    def check(self, arm: str, target: pin.SE3, q: np.ndarray) -> Reach:
-        """Whether ``arm``'s gripper can reach ``target`` from its joints ``q`` [rad]."""
+    def check(
+        self, arm: str, target: pin.SE3, q: np.ndarray, table_height: float | None = None
+    ) -> Reach:
+        """Whether ``arm``'s gripper can reach ``target`` from its joints ``q`` [rad], above
+        the table at ``table_height`` [m] (the checker's by default)."""
         model = self.models[arm]
-        dt = 0.05
+        table = self.table_height if table_height is None else table_height
+        gains, dt = self.gains, self.step_s
         frame = GRIPPER_FRAMES[arm]
-        pose = PoseTask(frame, target, gain=0.5 / dt)
+        pose = PoseTask(
+            frame,
+            target,
+            gain=gains.pose_gain,
+            max_linear_speed=gains.max_linear_speed,
+            max_angular_speed=gains.max_angular_speed,
+        )
         safety = [
-            TableTask(frame, self.table_height, clearance=0.0),
+            TableTask(frame, table, gains.table_clearance),
             ManipulabilityTask(model, arm, frame, self.manipulability_minimum),
         ]
+        posture = PostureTask(model, model.home(), gains.posture_gain)  # a moving arm's
         hierarchy = Hierarchy(
-            [safety, [pose], [PostureTask(model, q, 0.1)]], JointLimitTask(band=0.1, gain=0.5 / dt)
+            [safety, [pose], [posture]], JointLimitTask(margin=gains.joint_margin)
         )
         q = np.asarray(q, dtype=float).copy()
         error = np.full(6, np.inf)

@@ -50,6 +50,7 @@ from .loop import (
 )
 from .model import RobotModel
 from .proxqp_solver import ProxqpSolver
+from .reach_worker import ProcessReach
 from .solver import QPSolver
 
 __all__ = ["ControllerService"]
@@ -57,6 +58,10 @@ __all__ = ["ControllerService"]
 log = logging.getLogger("tandem.controller")
 
 SOLVERS: dict[str, type[QPSolver]] = {"daqp": DaqpSolver, "proxqp": ProxqpSolver}
+REACH_READY_WAIT_S = 30.0
+"""How long the control thread waits, before its first step, for the reach worker to come up
+(under ``--sim-time`` the cell's time would run on meanwhile, and the first commands' checks
+with it) [s]."""
 
 
 class ControllerService(Service):
@@ -179,6 +184,7 @@ class ControllerService(Service):
             "overruns": float(self.overruns),
             "qp_failures": float(stats.qp_failures),
             "running": ",".join(loop.running() if loop is not None else []),
+            "reach_pending": ",".join(loop.commander.pending if loop is not None else []),
             "hand_age_s": None if hand is None else round(self.clock.now() - hand.arrived, 3),
             "protective_stop": loop.controller.halted if loop is not None else "",
             "protective_stops": float(stats.protective_stops),
@@ -188,18 +194,40 @@ class ControllerService(Service):
     # --- the control thread ---------------------------------------------------------------
 
     def _run_loop(self) -> None:
-        description = self._describe()
-        if description is None:
-            return
+        reach = ProcessReach()  # the reach checks, off this thread; it starts up meanwhile
+        try:
+            description = self._describe()
+            deadline = time.monotonic() + REACH_READY_WAIT_S
+            while not reach.wait_ready(0.2) and not self._halt.is_set():
+                if time.monotonic() > deadline:  # commands wait for it (or time out)
+                    log.warning("the reach worker is not ready after %.0f s", REACH_READY_WAIT_S)
+                    break
+            if description is not None and not self._halt.is_set():
+                self._start_control(description, reach)
+        finally:
+            reach.close()
+
+    def _start_control(self, description: BackendDescription, reach: ProcessReach) -> None:
+        """Builds the control loop for the backend of ``description`` and runs it."""
         try:
             cell = Cell(description)
             loop = ControlLoop(
-                cell, SOLVERS[self.solver_name](), self.period_s, self.model, self.require_person
+                cell,
+                SOLVERS[self.solver_name](),
+                self.period_s,
+                self.model,
+                self.require_person,
+                reach,
             )
         except CellError as error:
             log.error("%s; not controlling", error)
             return
         self.loop = loop
+        self._control(loop)
+
+    def _control(self, loop: ControlLoop) -> None:
+        """Steps ``loop`` every period until the service stops."""
+        cell = loop.cell
         log.info(
             "controlling %s with %s at %.0f Hz", cell.backend, self.solver_name, 1 / self.period_s
         )

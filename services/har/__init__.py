@@ -23,6 +23,7 @@ from .evaluation import (
 from .gmr import ExpectedCurve, Mixture, fit_mixture, regress
 from .model import GestureModel, ModelSet
 from .modelfile import load_models, save_models
+from .mounting import DEFAULT_MOUNTING, MountConfig, MountEstimator
 from .preprocess import (
     FEATURES,
     Calibration,
@@ -56,6 +57,7 @@ __all__ = [
     "ASSEMBLY_GESTURES",
     "CUES",
     "DEFAULT_MODELS",
+    "DEFAULT_MOUNTING",
     "FEATURES",
     "MAX_WEARERS",
     "PARTS",
@@ -84,6 +86,8 @@ __all__ = [
     "ModelFileError",
     "ModelSet",
     "Motion",
+    "MountConfig",
+    "MountEstimator",
     "OrientationCalibrator",
     "Person",
     "PickUp",

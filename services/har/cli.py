@@ -92,6 +92,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     streams.add_argument(
         "paths", nargs="+", metavar="[MODEL] DIR", help="model file (default: the shipped one)"
     )
+    streams.add_argument(
+        "--no-mounting",
+        action="store_true",
+        help="no estimate of the sensor's rotation on the wrist (the sensor as worn in training)",
+    )
     streams.add_argument("--json", action="store_true", help="print JSON")
     streams.set_defaults(handler=_evaluate_stream)
 
@@ -312,6 +317,7 @@ def _generate(arguments: argparse.Namespace) -> int:
 
 def _evaluate_stream(arguments: argparse.Namespace) -> int:
     from .defaults import DEFAULT_MODELS
+    from .mounting import DEFAULT_MOUNTING
     from .streams import evaluate_streams
 
     if len(arguments.paths) > 2:
@@ -320,11 +326,16 @@ def _evaluate_stream(arguments: argparse.Namespace) -> int:
     model = arguments.paths[0] if len(arguments.paths) == 2 else str(DEFAULT_MODELS)
     try:
         models = load_models(model)
-        report = evaluate_streams(models, arguments.paths[-1], ProgressBar("streaming"))
+        report = evaluate_streams(
+            models,
+            arguments.paths[-1],
+            ProgressBar("streaming"),
+            mounting=None if arguments.no_mounting else DEFAULT_MOUNTING,
+        )
     except HarError as error:
         print(f"tandem har evaluate-stream: {error}", file=sys.stderr)
         return CONFIGURATION_EXIT
-    report = {"model": model, **report}
+    report = {"model": model, "mounting": not arguments.no_mounting, **report}
     print(json.dumps(report, indent=2) if arguments.json else format_stream_report(report))
     return 0
 

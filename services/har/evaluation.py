@@ -130,8 +130,12 @@ def evaluate(
     examples: Sequence[Example],
     progress: Callable[[int, int], None] | None = None,
 ) -> EvaluationReport:
-    """Streams every example through a :class:`Recogniser` of ``models`` and scores it."""
-    recogniser = Recogniser(models)
+    """Streams every example through a :class:`Recogniser` of ``models`` and scores it.
+
+    Each example is a stream of its own, without the mounting estimate (``mounting=None``):
+    a trial of some seconds holds too few gravity directions for one, and the protocol of
+    the trial figures (``docs/har.md``) was fixed without it."""
+    recogniser = Recogniser(models, mounting=None)
     window_s = models.history_length / models.rate_hz
     predictions = []
     costs: list[float] = []

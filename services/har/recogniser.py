@@ -14,6 +14,7 @@ from .cues import cues_at
 from .decision import DecisionLayer
 from .errors import StreamError
 from .model import ModelSet
+from .mounting import DEFAULT_MOUNTING, MountConfig, MountEstimator
 from .preprocess import GravitySplitter, OrientationCalibrator, as_right_wrist
 from .resample import StreamResampler
 
@@ -89,6 +90,10 @@ class Recogniser:
             continues it [s].
         wrist: The wrist the sensor is worn on (the models are of right wrists: a left
             wrist's samples are mirrored, :func:`~tandem.har.preprocess.as_right_wrist`).
+        mounting: How the sensor's rotation on the wrist is estimated over the stream
+            (:class:`~tandem.har.mounting.MountEstimator`, from the models' gravity curves);
+            None: the sensor is taken as worn in training. A restart after a gap keeps the
+            estimate (the same sensor on the same wrist); :meth:`reset` forgets it.
 
     Attributes:
         last_scores: Each model's distance less its threshold at the last sample.
@@ -105,6 +110,7 @@ class Recogniser:
         max_overlap: float = 0.25,
         continue_s: float = 3.0,
         wrist: Wrist = "right",
+        mounting: MountConfig | None = DEFAULT_MOUNTING,
     ) -> None:
         if wrist not in get_args(Wrist):
             raise ValueError(f"wrist: expected one of {get_args(Wrist)}, got {wrist!r}")
@@ -135,10 +141,30 @@ class Recogniser:
             if models.calibration is None
             else OrientationCalibrator(models.rate_hz, models.calibration)
         )
+        self._mount = (
+            None
+            if mounting is None
+            else MountEstimator(
+                [model.mean[:, :3] for model in models.models], models.rate_hz, mounting
+            )
+        )
         self.reset()
 
+    @property
+    def mount_rotation(self) -> np.ndarray:
+        """The rotation (3, 3) turning the sensor's frame into the models' (the identity
+        without a mounting estimate)."""
+        return np.eye(3) if self._mount is None else self._mount.rotation
+
     def reset(self) -> None:
-        """Forgets the stream (its calibration, and a candidate not reported yet)."""
+        """Forgets the stream (its calibration, its mounting estimate, and a candidate not
+        reported yet)."""
+        if self._mount is not None:
+            self._mount.reset()
+        self._restart()
+
+    def _restart(self) -> None:
+        """Forgets the stream but for the mounting estimate (after a gap)."""
         self._resampler.reset()
         if self._calibrator is not None:
             self._calibrator.reset()
@@ -162,13 +188,32 @@ class Recogniser:
         if last is not None and stamps[0] - last > self.max_gap_s:
             gap_s = float(stamps[0] - last)
             detections.extend(self.finish())
-            self.reset()
+            self._restart()
         times, samples = self._resampler.push(stamps, as_right_wrist(acceleration, self.wrist))
         if self._calibrator is not None:
             times, samples = self._calibrator.push(times, samples)
         if len(times):
-            detections.extend(self._advance(times, self._splitter.push(samples)))
+            detections.extend(self._advance_mounted(times, self._splitter.push(samples)))
         return BatchResult(tuple(detections), gap_s)
+
+    def _advance_mounted(self, times: np.ndarray, features: np.ndarray) -> list[Detection]:
+        """:meth:`_advance` of features (N, 6) turned into the models' frame by the mounting
+        estimate, which takes their gravity in first, as far as its next estimate at a time
+        (the same result however the stream is cut); when the estimate changes, the
+        history is turned anew."""
+        if self._mount is None:
+            return self._advance(times, features)
+        detections = []
+        while len(features):
+            count = min(len(features), self._mount.due)
+            before = self._mount.rotation
+            if self._mount.push(features[:count, :3]) and len(self._history):
+                change = self._mount.rotation @ before.T
+                self._history = (self._history.reshape(-1, 3) @ change.T).reshape(-1, 6)
+            turned = (features[:count].reshape(-1, 3) @ self._mount.rotation.T).reshape(-1, 6)
+            detections.extend(self._advance(times[:count], turned))
+            times, features = times[count:], features[count:]
+        return detections
 
     def finish(self) -> tuple[Detection, ...]:
         """Compares the samples still held back for the calibration and reports the
@@ -177,7 +222,7 @@ class Recogniser:
         if self._calibrator is not None:
             times, samples = self._calibrator.flush()
             if len(times):
-                detections.extend(self._advance(times, self._splitter.push(samples)))
+                detections.extend(self._advance_mounted(times, self._splitter.push(samples)))
         candidate, self._candidate = self._candidate, None
         if candidate is not None:
             self._reported(candidate)

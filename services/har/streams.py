@@ -31,6 +31,7 @@ from .errors import HarError
 from .evaluation import BATCH_SAMPLES
 from .events import EventCounts, Interval, count_events, events_f1, match_events, total
 from .model import ModelSet
+from .mounting import DEFAULT_MOUNTING, MountConfig
 from .recogniser import Recogniser
 
 __all__ = ["CONFIDENCE_BINS", "EmittedDetection", "evaluate_streams", "find_streams"]
@@ -159,8 +160,10 @@ def evaluate_streams(
     models: ModelSet,
     folder: str | Path,
     progress: Callable[[int, int], None] | None = None,
+    mounting: MountConfig | None = DEFAULT_MOUNTING,
 ) -> dict[str, Any]:
-    """Scores every stream of ``folder`` (:func:`find_streams`) through ``models``.
+    """Scores every stream of ``folder`` (:func:`find_streams`) through ``models``, with
+    the recogniser's estimate of the sensor's mounting (``mounting``; None: without).
 
     Returns the figures over all streams (with the counts per label and overall, and the
     reliability table), and per person (``wearer`` of the metadata).
@@ -179,7 +182,7 @@ def evaluate_streams(
             raise HarError(str(error)) from error
         wrist = recording.metadata.get("wrist", "right")
         try:
-            recogniser = Recogniser(models, wrist=wrist)  # type: ignore[arg-type]
+            recogniser = Recogniser(models, wrist=wrist, mounting=mounting)  # type: ignore[arg-type]
         except ValueError as error:
             raise HarError(f"{path}: metadata {error}") from error
         wearer = recording.metadata.get("wearer", path.stem)

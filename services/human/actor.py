@@ -361,6 +361,9 @@ class Actor:
             over += np.array([OVER_WORK[0], OVER_WORK[1] * self.body.side, OVER_WORK[2]])
             lean = over * min(1.0, MAX_LEAN_OVER_M / max(float(np.linalg.norm(over)), 1e-9))
             yield from self._reach_point(tip, lambda: self._seated(seat, turned), lean)
+        elif tool is None and primitive.handle is not None and turned is not None:
+            yield from self._turn_by_hand(primitive, turned)
+            return
         elif tool is None and self.held is not None:
             yield from self._put(self.held, lambda: self.view.seat(seat)[0])
         else:
@@ -379,6 +382,32 @@ class Actor:
             yield from self._move(self.carry, 0.03, roll=CARRY_ROLL * self.style.amplitude)
         elif not primitive.keep:
             yield from self._let_go(held)
+
+    def _turn_by_hand(self, primitive: Primitive, name: str) -> Step:
+        """Takes seated ``name`` at the primitive's handle from above, leaning over it with the
+        forearm pointing down along it (as with a tool), turns it in with up to ``strokes``
+        strokes, and lets go (unless ``keep``)."""
+        handle = primitive.handle or (0.0, 0.0, 0.0)
+        self._change(object=name)
+        over = self.view.tool_point(name, handle) - self.shoulder
+        over += np.array([OVER_WORK[0], OVER_WORK[1] * self.body.side, OVER_WORK[2]])
+        lean = over * min(1.0, MAX_LEAN_OVER_M / max(float(np.linalg.norm(over)), 1e-9))
+        # the hand readies in front of the body, turned as when it holds a driver, and comes
+        # down over the object from there: the strokes begin as a driver's do
+        roll = CARRY_ROLL * self.style.amplitude
+        yield from self._move(self.carry, 0.03, roll=roll)
+        palm = np.array([self.body.palm_offset, 0.0, 0.0])  # in the wrist frame
+        yield from self._reach_point(palm, lambda: self.view.tool_point(name, handle), lean, roll)
+        self._change(grip="closed")
+        yield Wait(self.now + GRASP_PAUSE_S / self.style.speed)  # the fingers close
+        held = yield Wait(self.now + HOLD_WAIT_S, lambda: self.view.held_by(name) == HAND)
+        if held:
+            self.held = name
+        else:
+            log.info("%s: not held %.1f s after closing the hand", name, HOLD_WAIT_S)
+        yield from self._strokes(primitive.strokes, self.view.tool_point(name, handle), name)
+        if not primitive.keep:
+            yield from self._let_go(name if held else None)
 
     def _receive(self, name: str) -> Step:
         self._change(object=name)
@@ -529,22 +558,28 @@ class Actor:
             yield from self._move(goal, 0.0, roll=roll, exact=True)
 
     def _reach_point(
-        self, offset: np.ndarray, target: Callable[[], np.ndarray], lean: np.ndarray
+        self,
+        offset: np.ndarray,
+        target: Callable[[], np.ndarray],
+        lean: np.ndarray,
+        roll: float | None = None,
     ) -> Step:
         """Moves the hand so that a point held in it, at ``offset`` in the wrist frame, comes
-        to ``target()``, the shoulder leaning by ``lean`` [m]."""
+        to ``target()``, the shoulder leaning by ``lean`` [m], the forearm rolled by ``roll``
+        [rad] (``None``: as it is)."""
+        turn = float(self.hand.end[3]) if roll is None else roll
         for _ in range(CORRECTIONS + 1):
             goal = target()
             palm = self.hand.end[:3].copy()
             for _ in range(12):  # the wrist's frame changes with the palm: a fixed point
                 shoulder = self.shoulder + lean
-                arm = arm_pose(self.body, shoulder[None], palm[None], self.hand.end[3:], 1.0)
+                arm = arm_pose(self.body, shoulder[None], palm[None], np.array([turn]), 1.0)
                 point = arm.wrist[0] + arm.rotation[0] @ offset
                 palm = palm + (goal - point)
-            if np.linalg.norm(palm - self.hand.end[:3]) < TARGET_TOLERANCE_M:
+            still = abs(turn - float(self.hand.end[3])) < 1e-6
+            if still and np.linalg.norm(palm - self.hand.end[:3]) < TARGET_TOLERANCE_M:
                 return
-            roll = float(self.hand.end[3])
-            yield from self._move(palm, 0.05, roll=roll, exact=True, lean=lean, raised=1.0)
+            yield from self._move(palm, 0.05, roll=turn, exact=True, lean=lean, raised=1.0)
 
     def _move(
         self,
@@ -604,11 +639,13 @@ class Actor:
         return self.view.seat(seat)[0]
 
     def _offered(self, name: str) -> bool:
-        """Whether a gripper holds ``name`` within reach."""
+        """Whether a gripper holds ``name`` within reach, leaning (by up to
+        :data:`MAX_LEAN_M`) included: the robot may offer it at the edge of its own reach,
+        short of the hand."""
         if not self.view.held_by_gripper(name):
             return False
         distance = float(np.linalg.norm(self.view.position(name) - self.shoulder))
-        return distance < 0.95 * self.body.reach
+        return distance < 0.95 * self.body.reach + MAX_LEAN_M
 
     def _change(
         self, grip: Grip | None = None, object: str | Literal["same"] | None = "same"

@@ -25,11 +25,12 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from tandem.bus import Bus
-from tandem.config import BusConfig, free_port
+from tandem.bus import Bus, NoReply
+from tandem.config import BusConfig, loopback_cell
 from tandem.inject import injected_gesture
 from tandem.launcher import tandem_command
-from tandem.messages import TOPICS, Gesture, PlannerState
+from tandem.messages import TOPICS, PlannerState
+from tandem.services import HUMAN
 
 from .errors import HumanError
 from .population import HELD_OUT_START, is_held_out
@@ -50,15 +51,21 @@ ORDERS: dict[str, dict[str, str]] = {
         "driver-first": "PickUp,Screwing,PutDown",
         "screw-first": "PickUp@h5,PutDown,PickUp,Screwing,PutDown",
     },
-    "table": {"robot-alone": ""},
+    "table": {
+        "robot-alone": "",
+        "leg1-alone": "PickUpLeg1@h5_human,ScrewLeg1",
+        "leg2-alone": "PickUpLeg2@h10_human,ScrewLeg2",
+    },
 }
 """The orders a person may choose, by task: their part, as ``tandem demo --human-sequence``.
 In the screwing task the person drives the screw with the driver (the plan's expectation),
-or first places the screw by hand (h5). In the table task the cell supports no deviation of
-the person yet: the robot assembles it, the person is beside it."""
+or first places the screw by hand (h5). In the table task the person leaves the assembly to
+the robot (the plan's expectation), or connects leg 1 (h5_human) or leg 2 (h10_human) alone:
+they take the leg as soon as its way is open (the tabletop in place; for leg 2, leg 1
+connected), while the robot sets off for it, set it in its slot and screw it in by hand."""
 ORDER_PREFERENCE: dict[str, dict[str, float]] = {
     "screwing": {"driver-first": 0.65, "screw-first": 0.35},
-    "table": {"robot-alone": 1.0},
+    "table": {"robot-alone": 0.5, "leg1-alone": 0.3, "leg2-alone": 0.2},
 }
 """The share of persons who choose each order."""
 MISTAKE_RATE = 0.25
@@ -134,16 +141,9 @@ def run_benchmark(
 def _run(run: RunPlan, policy: str, directory: Path) -> dict[str, Any]:
     """One cooperation: ``tandem demo`` on a cell of its own, with the run's mistake."""
     directory.mkdir(parents=True)
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
     prefix = f"coop{os.getpid()}x{directory.name.replace('-', 'x')}"
-    environment = dict(
-        os.environ,
-        TANDEM_CONNECT=endpoint,
-        TANDEM_LISTEN=endpoint,
-        TANDEM_PREFIX=prefix,
-        TANDEM_STATE_DIR=str(directory / "state"),
-        TANDEM_LOG="WARNING",
-    )
+    config, cell = loopback_cell(prefix, directory / "state")
+    environment = dict(cell, TANDEM_LOG="WARNING")
     command = [
         *tandem_command("demo", "--headless", "--json", "--sim-time"),
         *("--backend", "kinematic", "--task", run.task, "--person", str(run.person)),
@@ -151,7 +151,6 @@ def _run(run: RunPlan, policy: str, directory: Path) -> dict[str, Any]:
         *("--log", str(directory / "cell.log")),
         *(("--fixed-order",) if policy == "fixed" else ()),
     ]
-    config = BusConfig(connect=(endpoint,), listen=(), prefix=prefix)
     done = threading.Event()
     injected: list[float] = []
     if run.mistake:
@@ -201,17 +200,14 @@ def _wrong_gesture(
 ) -> None:
     """Once the person's part is recognised and the plan's first hyperarc is done, HAR
     reports a :data:`WRONG_GESTURE` the person never made."""
-    wanted = len([entry for entry in run.sequence.split(",") if entry])
-    labels: list[str] = []
     states: list[PlannerState] = []
     try:
         with Bus("cooperation-bench", config, connect_timeout_s=RUN_TIMEOUT_S) as bus:
             gestures = bus.publisher(TOPICS.gesture)
-            bus.subscribe(TOPICS.gesture, lambda gesture, key: _take(labels, gesture))
             bus.subscribe(TOPICS.planner_state, lambda state, key: states.append(state))
             while not done.wait(0.05):
                 state = states[-1] if states else None
-                if state is None or state.solved or len(labels) < wanted:
+                if state is None or state.solved or not _part_done(bus):
                     continue
                 if "done" in state.hyperarcs.values():
                     gestures.put(injected_gesture(WRONG_GESTURE, 0.9, "operator"))
@@ -222,8 +218,14 @@ def _wrong_gesture(
         print(f"cooperation bench: no wrong gesture: {error}", file=sys.stderr)
 
 
-def _take(labels: list[str], gesture: Gesture) -> None:
-    labels.append(gesture.label)
+def _part_done(bus: Bus) -> bool:
+    """Whether the person has performed every entry of their sequence (each recognised, or
+    tried its last time)."""
+    try:
+        health = bus.query_one(TOPICS.status, 0.5, service=HUMAN.name).health
+    except NoReply:
+        return False
+    return health.get("performed") == health.get("entries")
 
 
 def _aggregate(runs: list[dict[str, Any]]) -> dict[str, Any]:

@@ -55,6 +55,9 @@ from .population import DEMO_PERSON, draw_person
 from .sequence import parse_sequence, task_gestures, task_hyperarcs
 
 READY_S = 60.0
+FINISH_S = 30.0
+"""Once the task is solved, how long the demo waits for the person to finish the motion under
+way (a leg turned in after HAR recognised the screwing) [s, wall clock]."""
 STALL_S = 30.0
 """The demo fails once the person's sequence is over and nothing happened for this long [s,
 the cell's clock]."""
@@ -82,6 +85,8 @@ class Timeline:
     gesture_to_command_ms: list[float] = field(default_factory=list)
     last_state: PlannerState | None = None
     objects: dict[str, list[float]] = field(default_factory=dict)
+    seated: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Seated objects: what each is fastened to and how far it is driven in (0 to 1)."""
     last_progress: float = field(default_factory=time.monotonic)  # [s, clock]
     activity: Activity = field(default_factory=Activity)
     _last_gesture_at: float | None = None
@@ -129,6 +134,11 @@ class Timeline:
 
     def on_objects(self, objects: WorldObjects, key: str) -> None:
         self.objects = {item.name: list(item.position) for item in objects.objects}
+        self.seated = {
+            item.name: {"attached_to": item.attached_to, "driven": item.driven}
+            for item in objects.objects
+            if item.attached_to is not None
+        }
 
     def on_hand(self, hand: HumanHand, key: str) -> None:
         self.activity.hand(hand.action, self.clock.now())
@@ -184,6 +194,7 @@ class Timeline:
             "makespan_s": self.last_state.elapsed_s if solved and self.last_state else None,
             "gesture_to_command_ms_median": statistics.median(latencies) if latencies else None,
             "object_positions": dict(self.objects),
+            "objects_seated": dict(self.seated),
             **self.activity.metrics(self.clock.now()),
         }
 
@@ -315,6 +326,7 @@ def _watch(timeline: Timeline, bus: Bus, human: subprocess.Popen[bytes], timeout
     while True:
         state = timeline.last_state
         if state is not None and state.solved:
+            _await_the_person(bus, human)
             return ""
         if state is not None and state.mode == "stuck":
             return f"the planner is stuck: {state.reason}"
@@ -344,6 +356,20 @@ def _human_recognition(bus: Bus) -> dict[str, float | None]:
         f"har_{name}": value if isinstance(value := health.get(name), float) else None
         for name in ("misses", "insertions")
     }
+
+
+def _await_the_person(bus: Bus, human: subprocess.Popen[bytes]) -> None:
+    """Waits (up to :data:`FINISH_S`) until the simulated person's body is at no action, so
+    that the cell ends as the person's motion left it."""
+    deadline = time.monotonic() + FINISH_S
+    while time.monotonic() < deadline and human.poll() is None:
+        try:
+            health = bus.query_one(TOPICS.status, 0.5, service=HUMAN.name).health
+        except NoReply:
+            return
+        if not health.get("busy"):
+            return
+        time.sleep(0.2)
 
 
 def _human_done(bus: Bus) -> bool:

@@ -59,7 +59,7 @@ _KEYS: dict[PrimitiveKind, tuple[set[str], set[str]]] = {
     # kind -> (required keys besides the kind, optional keys)
     "take": (set(), set()),
     "place": ({"seat"}, {"keep"}),
-    "drive": (set(), {"tool", "tip", "strokes", "keep"}),
+    "drive": (set(), {"tool", "tip", "handle", "strokes", "keep"}),
     "return": (set(), set()),
     "release": (set(), set()),
     "receive": (set(), set()),
@@ -81,6 +81,10 @@ class Primitive:
         tool: For ``drive``: the object held to drive with (``None``: by hand).
         tip: For ``drive`` with a tool: the tool's tip in its body frame (x, y, z) [m] (the
             scene's ``tip``): what is brought to the seated object and stays on it.
+        handle: For ``drive`` by hand: where the hand takes the seated object to turn it, in
+            the object's body frame (x, y, z) [m] (a leg's top): the hand closes on it there
+            from above, the forearm pointing down along it, as it drives with a tool. Without
+            it, the hand turns what it holds wherever it brought it.
         strokes: For ``drive``: pronation/supination strokes, at most (fewer once the seated
             object is driven fully in, as ``world/objects`` shows).
         keep: For ``place`` and ``drive`` by hand: keep holding the object once seated (a
@@ -94,6 +98,7 @@ class Primitive:
     tip: tuple[float, float, float] | None = None
     strokes: int = DEFAULT_STROKES
     keep: bool = False
+    handle: tuple[float, float, float] | None = None
 
     @property
     def gesture(self) -> str | None:
@@ -289,23 +294,35 @@ class _Reader:
         if not isinstance(keep, bool):
             self.problem(f"{where}.keep", f"expected true or false, got {keep!r}")
             return None
-        tip = item.get("tip")
-        if tip is not None:
+        points: dict[str, tuple[float, float, float] | None] = {}
+        for key, needs_tool in (("tip", True), ("handle", False)):
+            value = item.get(key)
+            points[key] = None
+            if value is None:
+                continue
             if (
-                not isinstance(tip, list)
-                or len(tip) != 3
-                or not all(_finite(value) and abs(value) <= 1.0 for value in tip)
+                not isinstance(value, list)
+                or len(value) != 3
+                or not all(_finite(number) and abs(number) <= 1.0 for number in value)
             ):
-                self.problem(f"{where}.tip", f"expected [x, y, z] within 1 m, got {tip!r}")
+                self.problem(f"{where}.{key}", f"expected [x, y, z] within 1 m, got {value!r}")
                 return None
-            if "tool" not in names:
-                self.problem(f"{where}.tip", "a tip needs a tool")
+            if needs_tool != ("tool" in names):
+                what = "a tip needs a tool" if needs_tool else "a handle is for driving by hand"
+                self.problem(f"{where}.{key}", what)
                 return None
-            tip = (float(tip[0]), float(tip[1]), float(tip[2]))
+            points[key] = (float(value[0]), float(value[1]), float(value[2]))
         if kind not in names or (kind == "place" and "seat" not in names):
             return None
         return Primitive(
-            kind, names[kind], names.get("seat"), names.get("tool"), tip, strokes, keep
+            kind,
+            names[kind],
+            names.get("seat"),
+            names.get("tool"),
+            points["tip"],
+            strokes,
+            keep,
+            points["handle"],
         )
 
 

@@ -1,11 +1,12 @@
 """A stand-in cell for a person without a bus or a sim: for generating data, and for tests.
 
 It applies the sim's rules simply (``docs/sim.md`` has the real ones): the closed hand takes
-the nearest object whose origin is within :data:`HAND_REACH_M` of the palm, and the object
-moves rigidly with the palm; let go within :data:`SEAT_DISTANCE_M` of one of its seats it is
-seated there, within :data:`HOME_DISTANCE_M` of where it started it goes back there, else it
-drops onto the table. A scripted gripper (:meth:`OfflineCell.offer`, :meth:`OfflineCell.accept`)
-stands in for the robot's side of a handover.
+the nearest object whose origin (or a grasp point) is within :data:`HAND_REACH_M` of the palm,
+and the object moves rigidly with the palm (a seated one stays and turns with the hand); let
+go within :data:`SEAT_DISTANCE_M` of one of its seats it is seated there, within
+:data:`HOME_DISTANCE_M` of where it started it goes back there, else it drops onto the table.
+A scripted gripper (:meth:`OfflineCell.offer`, :meth:`OfflineCell.accept`) stands in for the
+robot's side of a handover.
 """
 
 from __future__ import annotations
@@ -49,6 +50,9 @@ class OfflineCell:
         table_height: Height of the table top [m].
         tips: Tool -> its tip in its body frame [m]: a tool held with its tip within
             :data:`DRIVE_DISTANCE_M` of a seated object turns it as the hand turns.
+        grasp_points: Object -> points in its body frame [m] the hand takes it by, besides
+            its origin (a leg's top). A seated object the hand closes on is held where it is,
+            and turns as the hand turns.
     """
 
     def __init__(
@@ -57,6 +61,7 @@ class OfflineCell:
         seats: tuple[Seat, ...],
         table_height: float,
         tips: Mapping[str, tuple[float, float, float]] | None = None,
+        grasp_points: Mapping[str, tuple[tuple[float, float, float], ...]] | None = None,
     ) -> None:
         self.objects = {item.name: item for item in objects}
         self.home = dict(self.objects)
@@ -69,6 +74,7 @@ class OfflineCell:
         self.stamp = 0.0
         self._grip = "open"
         self.tips = dict(tips or {})
+        self.grasp_points = dict(grasp_points or {})
         self._frame: Rotation | None = None
 
     def view(self) -> CellView:
@@ -142,18 +148,20 @@ class OfflineCell:
                     )
 
     def _drive(self, turn: Rotation) -> None:
-        """Turns a seated object the held tool's tip is on by ``turn`` (the hand's)."""
+        """Turns by ``turn`` (the hand's) a seated object the hand holds, or the one the held
+        tool's tip is on."""
         tool = next((n for n in self.grip_offset if n in self.tips), None)
-        if tool is None:
-            return
-        pose = self.objects[tool]
-        tip = np.asarray(pose.position) + _rotation(pose).apply(self.tips[tool])
+        tip = None
+        if tool is not None:
+            pose = self.objects[tool]
+            tip = np.asarray(pose.position) + _rotation(pose).apply(self.tips[tool])
         for name, seat in self.seated.items():
             seated = self.objects[name]
-            if (
-                seat.turns <= 0
-                or np.linalg.norm(np.asarray(seated.position) - tip) > DRIVE_DISTANCE_M
-            ):
+            by_hand = seated.held_by == HAND
+            near = tip is not None and (
+                np.linalg.norm(np.asarray(seated.position) - tip) <= DRIVE_DISTANCE_M
+            )
+            if seat.turns <= 0 or not (by_hand or near):
                 continue
             on = None if seat.on is None else self.objects[seat.on]
             axis = seat_world_pose(seat, on)[1][:, 2]
@@ -164,21 +172,34 @@ class OfflineCell:
 
     def _grasp(self, palm: np.ndarray, frame: Rotation, wanted: str | None) -> None:
         near = sorted(
-            (float(np.linalg.norm(np.asarray(pose.position) - palm)), name)
-            for name, pose in self.objects.items()
-            if (wanted is None or name == wanted) and name not in self.seated
+            (self._distance(name, palm), name)
+            for name in self.objects
+            if wanted is None or name == wanted
         )
         if not near or near[0][0] > HAND_REACH_M:
             return
         name = near[0][1]
         pose = self.objects[name]
+        if name in self.seated:  # anchored: held to be turned, not carried
+            self.objects[name] = replace(pose, **{"held_by": HAND})
+            return
         offset = frame.inv().apply(np.asarray(pose.position) - palm)
         self.grip_offset[name] = (offset, frame.inv() * _rotation(pose))
         self.objects[name] = replace(pose, **{"held_by": HAND})
 
+    def _distance(self, name: str, palm: np.ndarray) -> float:
+        """From ``palm`` [m] to the origin or the nearest grasp point of ``name``."""
+        pose = self.objects[name]
+        points = [np.zeros(3), *(np.asarray(p) for p in self.grasp_points.get(name, ()))]
+        place = np.asarray(pose.position) + _rotation(pose).apply(np.array(points))
+        return float(np.linalg.norm(place - palm, axis=1).min())
+
     def _let_go(self, name: str) -> None:
         self.grip_offset.pop(name, None)
         pose = self.objects[name]
+        if name in self.seated:
+            self.objects[name] = replace(pose, **{"held_by": None})
+            return
         position = np.asarray(pose.position)
         if name in self._release_at:  # the gripper still holds it
             self.objects[name] = replace(pose, **{"held_by": HANDOVER_GRIPPER})

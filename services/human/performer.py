@@ -1,7 +1,10 @@
 """When the simulated person performs what: the sequence played against the planner's state.
 
 An entry is performed when it is the person's turn (the planner suggests a human action, or
-the robot waits in null or ambiguous mode); an entry written ``!Name`` is performed at once.
+the robot waits in null or ambiguous mode); an entry written ``!Name`` is performed at once,
+and one written ``Name@h`` as soon as hyperarc ``h`` is active too (the person takes a branch
+as soon as it is open to them, whatever the robot is doing then: in the table task, a leg the
+robot was about to fetch).
 What the action physically does comes from the task's motion file, for the hyperarc the
 planner names (:mod:`.motionfile`); the person acts only once it has seen the cell's objects.
 A performance that HAR does not recognise within :data:`RECOGNITION_WAIT_S` after it ends is
@@ -61,6 +64,9 @@ class Performer:
         self.recognised: list[str] = []
         self.performed_at: float | None = None
         self.handovers: set[tuple[str, str]] = set()
+        self.looks: frozenset[str] = frozenset()
+        """The gestures the action under way looks like: its own and its primitives' (a
+        leg set in its slot before it is screwed in looks like a put-down)."""
         self.misses = 0
         """Performances HAR did not recognise in time."""
         self.insertions = 0
@@ -73,20 +79,22 @@ class Performer:
 
     def on_gesture(self, label: str) -> None:
         """Takes a gesture HAR recognised on this person's wearable."""
-        entry = self.entries[self.position] if self.position < len(self.entries) else None
-        if not self.acting or entry is None or label != entry.gesture:
+        if not self.acting or label not in self.looks:
             self.insertions += 1
         self.recognised.append(label)
 
     def progress(self) -> dict[str, str | float | bool]:
-        """Entries performed, entries in all, the current entry's action, whether acting, and
-        HAR's misses and insertions seen so far."""
+        """Entries performed, entries in all, the current entry's action, whether acting (its
+        gesture not yet recognised), whether the body is still at an action (``busy``: a leg
+        still being turned in after its screwing was recognised), and HAR's misses and
+        insertions seen so far."""
         current = self.entries[self.position].action if self.position < len(self.entries) else ""
         return {
             "performed": float(self.position),
             "entries": float(len(self.entries)),
             "current": current,
             "acting": self.acting,
+            "busy": self.actor.busy,
             "person": self.actor.person.name,
             "misses": float(self.misses),
             "insertions": float(self.insertions),
@@ -114,7 +122,7 @@ class Performer:
                 self._retry(entry)
             return
         seen = self.actor.view.stamp >= 0.0
-        if seen and self.state is not None and (entry.at_once or self._my_turn(self.state)):
+        if seen and self.state is not None and self._due(entry, self.state):
             hyperarc = entry.hyperarc or self._hyperarc(entry.action, self.state)
             log.info(
                 "performing %s (%s) in %s, attempt %d",
@@ -123,12 +131,12 @@ class Performer:
                 hyperarc or "no hyperarc",
                 self.attempt + 1,
             )
+            primitives = self._again(self.motions.motion(entry.action, hyperarc))
             self.recognised.clear()
             self.acting = True
             self.performed_at = None
-            self.actor.perform(
-                entry.action, self._again(self.motions.motion(entry.action, hyperarc))
-            )
+            self.looks = frozenset({entry.gesture, *(p.gesture for p in primitives if p.gesture)})
+            self.actor.perform(entry.action, primitives)
 
     def _handover(self) -> None:
         """Does the person's part (receive, give) of a robot's action the plan asks for now,
@@ -163,6 +171,13 @@ class Performer:
         if self.attempt > 0 and first.kind == "take" and self.actor.held == first.object:
             return (Primitive("return", first.object), *primitives)
         return primitives
+
+    def _due(self, entry: Entry, state: PlannerState) -> bool:
+        """Whether ``entry`` is to be performed now: at once, on the person's turn, or, for an
+        entry of a named hyperarc, once that hyperarc is active."""
+        if entry.at_once or self._my_turn(state):
+            return True
+        return entry.hyperarc is not None and state.hyperarcs.get(entry.hyperarc) == "active"
 
     def _my_turn(self, state: PlannerState) -> bool:
         if state.solved:

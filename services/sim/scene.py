@@ -237,7 +237,9 @@ class _SceneReader:
     def pose(self, value: Any, key: str) -> Pose:
         if not isinstance(value, list) or len(value) != 7:
             raise self.error(key, f"expected (x, y, z, qw, qx, qy, qz), got {value!r}")
-        return (*self.vector(value[:3], key, 3), *self.quaternion(value[3:], key))
+        x, y, z = self.vector(value[:3], key, 3)
+        qw, qx, qy, qz = self.quaternion(value[3:], key)
+        return (x, y, z, qw, qx, qy, qz)
 
     def home(self, value: Any) -> dict[str, float]:
         joints = ARM_JOINTS["left"] + ARM_JOINTS["right"]

@@ -7,16 +7,21 @@ import json
 from pathlib import Path
 
 import msgspec
+import numpy as np
 import pytest
 
+from tandem.baxter import ARM_JOINTS
 from tandem.console.controls import parse_control
 from tandem.console.errors import ConsoleError, ControlError, LoginError
 from tandem.console.graph_layout import layout_task
 from tandem.console.model import ConsoleModel, waiting_reason
 from tandem.console.sessions import Sessions, load_users, make_users, password_file
+from tandem.controller import RobotModel
 from tandem.messages import (
+    BackendDescription,
     Gesture,
     HumanHand,
+    JointState,
     NextAction,
     ObjectPose,
     PlannerState,
@@ -172,6 +177,38 @@ def test_the_cell_view_is_sent_at_most_five_times_a_second(model) -> None:
     update = model.on_hand(hand, 100.65)  # with the objects, in the same period
     assert update[0]["objects"][0]["name"] == "plate"
     assert (update[0]["hand"]["x"], update[0]["hand"]["grip"]) == (1.1, "closed")
+
+
+def test_the_cell_view_has_the_arms_where_the_joint_states_put_them(model) -> None:
+    joints = ARM_JOINTS["left"] + ARM_JOINTS["right"]
+    positions = np.random.default_rng(3).uniform(-0.8, 0.8, len(joints))
+    joint_state = JointState(
+        stamp=0.0, names=joints, positions=tuple(positions), velocities=(0.0,) * len(joints)
+    )
+    assert model.on_joint_state(joint_state, 100.0)[0]["robot"] is not None
+    robot = model.snapshot()[2]["robot"]
+    reference = RobotModel(joints)  # the controller's model of the same URDF
+    reference.update(positions)
+    for arm in ("left", "right"):
+        assert len(robot[arm]) == 10 and len(robot[f"{arm}_fingers"]) == 2
+        for link, point in ((f"{arm}_lower_elbow", robot[arm][4]), (f"{arm}_wrist", robot[arm][7])):
+            expected = reference.frame_pose(link).translation
+            np.testing.assert_allclose(point, expected, atol=1e-4)
+    moved = msgspec.structs.replace(joint_state, positions=tuple(positions + 0.3))  # same period:
+    assert model.on_joint_state(moved, 100.1) == []  # kept, not yet worked out
+    update = model.on_joint_state(moved, 100.25)[0]
+    assert update["robot"]["left"][7] != robot["left"][7]
+    assert update["table_height"] is None
+    description = BackendDescription(
+        backend="kinematic",
+        joints=(),
+        grippers=(),
+        frames=(),
+        objects=(),
+        named_poses={},
+        table_height=-0.2,
+    )
+    assert model.on_description(description)[0]["table_height"] == -0.2
 
 
 def test_the_snapshot_is_json_and_holds_everything(model) -> None:

@@ -18,17 +18,25 @@ import pytest
 from support.console import Cell, shown
 from support.router import wait_for
 from tandem.bus import Bus
-from tandem.controller import ACCELERATION_LIMIT
-from tandem.messages import TOPICS, Gesture, JointCommand, RobotCommand
+from tandem.controller import STOP_ACCELERATION_LIMIT
+from tandem.messages import (
+    TOPICS,
+    Gesture,
+    JointCommand,
+    RobotCommand,
+    RobotFeedback,
+)
 
 ZERO_RAD_S = 1e-3
 """A joint velocity this small [rad/s] counts as zero."""
 STOP_TARGET_MS = 100.0
 GESTURE_TARGET_MS = 200.0
+REACTION_MS = 90.0
+"""Allowed for the controller to act on the stop and settle: a joint state up to its
+staleness limit (50 ms) old, control periods, the joint command's way to the bus; 62 ms
+was seen once, braking from 0.85 rad/s on an idle machine [ms]."""
 STILL_RAD_S = 0.01
 """Once stopped, no joint moves faster than this [rad/s] (the hold's corrections)."""
-SETTLING_MS = 80.0
-"""Allowed for the controller to settle under ZERO_RAD_S once braked [ms]."""
 
 
 @pytest.fixture(scope="module")
@@ -174,9 +182,9 @@ def test_a_viewer_sees_the_page_and_its_controls_are_refused(
 
 def test_the_stop_button_zeroes_the_joint_velocities_within_100_ms(page: Any, bus: Bus) -> None:
     """The click to the stop on the bus is the console's part; from there the controller
-    brakes at its acceleration limit, so that from a joint faster than
-    ``ACCELERATION_LIMIT * 0.1 s`` the 100 ms target cannot be met: the test then reports
-    an expected failure with the figures, and fails if the braking does not explain them."""
+    brakes at its stop deceleration (``STOP_ACCELERATION_LIMIT``). Over the target (a loaded
+    machine), the test is an expected failure that prints the figures, and fails if the bus,
+    the braking and the controller's reaction do not explain them."""
     velocities: list[tuple[float, float]] = []  # (arrival [s, epoch], largest |velocity|)
 
     def record(command: JointCommand, key: str) -> None:
@@ -184,48 +192,107 @@ def test_the_stop_button_zeroes_the_joint_velocities_within_100_ms(page: Any, bu
 
     bus.subscribe(TOPICS.joint_command, record)
     stops: list[float] = []  # arrivals of the console's stops [s, epoch]
-    bus.subscribe(
-        TOPICS.robot_command,
-        lambda command, key: stops.append(time.time()) if command.command == "stop" else None,
-    )
-    assert wait_for(lambda: velocities and velocities[-1][1] > 0.05, 90.0, 0.002), "never moved"
-    page.click("#estop")
-    clicked = page.evaluate("window.tandemConsole.stopClickedAt") / 1000
+    said: list[tuple[float, str]] = []  # commands and feedback, for a failure's message
 
-    def first_zero() -> float | None:
-        return next((t for t, v in list(velocities) if t > clicked and v <= ZERO_RAD_S), None)
+    def on_command(command: RobotCommand, key: str) -> None:
+        said.append((time.time(), f"{command.id} {command.command} {command.arm}"))
+        if command.command == "stop":
+            stops.append(time.time())
+
+    bus.subscribe(TOPICS.robot_command, on_command)
+    bus.subscribe(
+        TOPICS.robot_feedback,
+        lambda report, key: said.append(
+            (time.time(), f"{report.id} {report.status} {report.reason}")
+        ),
+    )
+
+    def moving() -> bool:  # in the middle of a motion, not at its end
+        return bool(velocities) and velocities[-1][1] > 0.2
+
+    at_click = 0.0
+    for _ in range(3):  # a click that came as a motion ended measures nothing: again
+        if not wait_for(moving, 5.0, 0.002):  # the robot's steps are done, it waits
+            bus.query_one(TOPICS.planner_restart, 5.0)  # the task over: its first steps again
+        assert wait_for(moving, 90.0, 0.002), "never moved"
+        stops.clear()
+        page.click("#estop")
+        clicked = page.evaluate("window.tandemConsole.stopClickedAt") / 1000
+        assert wait_for(lambda: stops, 5.0), "no stop on the bus"
+        at_click = max((v for t, v in velocities if clicked - 0.05 < t < clicked), default=0.0)
+        if at_click > 0.05:
+            break
+        page.click("#resume")
+        assert wait_for(lambda: "paused" not in page.inner_text("#mode"), 5.0)
+    assert at_click > 0.05, f"the robot was not moving at the click ({at_click:.3f} rad/s)"
+
+    def first_zero() -> float | None:  # the first zero the stop made (it had reached the bus)
+        return next((t for t, v in list(velocities) if t > stops[0] and v <= ZERO_RAD_S), None)
 
     assert wait_for(first_zero, 5.0), max(v for t, v in velocities if t > clicked)
     zero_at = first_zero()
-    assert zero_at is not None and stops
+    assert zero_at is not None
     latency_ms = (zero_at - clicked) * 1000
     to_bus_ms = (stops[0] - clicked) * 1000
-    moving = max((v for t, v in velocities if clicked - 0.05 < t < clicked), default=0.0)
     peak = max(v for t, v in velocities if clicked - 0.05 < t < zero_at)  # still speeding up?
-    braking_ms = peak / ACCELERATION_LIMIT * 1000
+    braking_ms = peak / STOP_ACCELERATION_LIMIT * 1000
     print(
         f"stop click to zero joint velocity: {latency_ms:.1f} ms (click to the stop on the bus "
-        f"{to_bus_ms:.1f} ms; fastest joint at the click {moving:.3f} rad/s, at most "
-        f"{peak:.3f} rad/s: {braking_ms:.0f} ms of braking at {ACCELERATION_LIMIT:g} rad/s^2)"
+        f"{to_bus_ms:.1f} ms; fastest joint at the click {at_click:.3f} rad/s, at most "
+        f"{peak:.3f} rad/s: {braking_ms:.0f} ms of braking at {STOP_ACCELERATION_LIMIT:g} rad/s^2)"
     )
     assert to_bus_ms <= STOP_TARGET_MS
     assert shown(page, '#control-result:has-text("both arms stopped")')
     assert "paused" in page.inner_text("#mode")
     assert page.inner_text("#waiting") == "Paused by the operator"
     time.sleep(1.5)  # the planner sends nothing while paused: the arms stay still
-    assert max(v for t, v in velocities if t > zero_at + 0.05) <= STILL_RAD_S
+    after = [(round(t - clicked, 3), v) for t, v in velocities if t > zero_at + 0.05]
+    events = [(round(t - clicked, 3), text) for t, text in said if t > clicked - 1.0]
+    assert max(v for _, v in after) <= STILL_RAD_S, (
+        [a for a in after if a[1] > STILL_RAD_S][:5],
+        events,
+    )
     page.click("#resume")
     assert wait_for(lambda: "paused" not in page.inner_text("#mode"), 5.0)
     resumed = time.time()
     assert wait_for(lambda: any(t > resumed and v > 0.05 for t, v in list(velocities)), 20.0)
-    if latency_ms > STOP_TARGET_MS:
-        # explained by the braking, and the settling under ZERO_RAD_S after it (40-55 ms
-        # measured from slow joints): not met, said so; anything more fails
-        assert latency_ms <= to_bus_ms + braking_ms + SETTLING_MS, f"{latency_ms:.1f} ms"
+    if latency_ms > STOP_TARGET_MS:  # a loaded machine: said so, if the controller explains it
+        assert latency_ms <= to_bus_ms + braking_ms + REACTION_MS, f"{latency_ms:.1f} ms"
         pytest.xfail(
             f"target not met: {latency_ms:.0f} ms from the click to zero velocity, "
-            f"{braking_ms:.0f} ms of them braking from {peak:.2f} rad/s"
+            f"{to_bus_ms:.0f} ms of them to the bus and {braking_ms:.0f} ms braking"
         )
+
+
+def screen_points(page: Any, selector: str) -> list[tuple[float, float]]:
+    """The on-screen points [px of the view] of an SVG polyline."""
+    text = page.get_attribute(selector, "points") or ""
+    return [(float(x), float(y)) for x, y in (pair.split(",") for pair in text.split())]
+
+
+def test_the_cell_view_shows_the_arms_moving_and_turns(page: Any) -> None:
+    assert shown(page, "#cell #arm-left") and shown(page, "#cell #arm-right")
+    assert page.locator("#cell polygon.table").count() == 1
+    assert page.locator("#cell circle.object").count() >= 3  # the screwing cell's objects
+    page.click("#view-above")
+    first = screen_points(page, "#arm-right")
+    assert len(first) == 10
+    # seen from above, the robot's left arm (+y) is on the page's right, both below the robot
+    left = screen_points(page, "#arm-left")
+    assert statistics.mean(x for x, _ in left) > statistics.mean(x for x, _ in first)
+    # the arms move again since the stop test resumed the planner; the view follows them
+    assert wait_for(lambda: screen_points(page, "#arm-right") != first, 30.0)
+    page.click("#view-side")
+    side = screen_points(page, "#arm-right")
+    page.locator("#cell").scroll_into_view_if_needed()
+    box = page.locator("#cell").bounding_box()
+    assert box is not None
+    page.mouse.move(box["x"] + 100, box["y"] + 100)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 180, box["y"] + 130, steps=4)
+    page.mouse.up()
+    assert screen_points(page, "#arm-right") != side  # the drag turned the camera
+    page.click("#view-person")
 
 
 def test_the_controls_pause_inject_unblock_and_start_over(
@@ -257,6 +324,47 @@ def test_the_controls_pause_inject_unblock_and_start_over(
     assert shown(page, '#timeline li.control:has-text("the task starts over")')
     assert wait_for(lambda: page.inner_text("#run") not in (run, "-"), 10.0)  # a new run
     assert wait_for(lambda: page.inner_text("#mode") == "normal", 10.0)
+
+
+def test_a_failed_step_is_shown_blocked_and_the_operator_clears_it(page: Any, bus: Bus) -> None:
+    sent: list[RobotCommand] = []  # the planner's commands, newest last
+
+    def on_command(command: RobotCommand, key: str) -> None:
+        if command.command != "stop":
+            sent.append(command)
+
+    bus.subscribe(TOPICS.robot_command, on_command)
+    if not wait_for(lambda: sent, 5.0):  # the robot has nothing to do: the task over
+        bus.query_one(TOPICS.planner_restart, 5.0)
+    assert wait_for(lambda: sent, 30.0), "none sent"
+    # the controller's report that a step failed, as a slipping grasp would give, for the
+    # step and then for its retry (the task's one retry per agent): the agent is blocked
+    step = sent[-1]
+
+    def same(command: RobotCommand) -> bool:
+        fields = ("command", "arm", "pose", "object")
+        return all(getattr(command, name) == getattr(step, name) for name in fields)
+
+    publisher = bus.publisher(TOPICS.robot_feedback)
+    publisher.put(RobotFeedback(step.id, "failed", "the object slipped", time.monotonic()))
+
+    def retry() -> RobotCommand | None:
+        return next((c for c in list(sent) if c.id != step.id and same(c)), None)
+
+    assert wait_for(retry, 30.0), ("no retry of", step, sent)
+    again = retry()
+    assert again is not None
+    publisher.put(RobotFeedback(again.id, "failed", "the object slipped", time.monotonic()))
+    # (has-text ignores case: the stuck text's "(blocked: ..." matches too)
+    assert shown(page, '#waiting:has-text("Blocked: ")'), (step, page.inner_text("#waiting"))
+    # "Blocked: ...; an operator must clear it" while another agent can take the step over,
+    # "Stuck: ... (blocked: ...; an operator may clear a block)" when none can
+    waiting = page.inner_text("#waiting")
+    assert "an operator must clear it" in waiting or "an operator may clear a block" in waiting
+    page.click("#unblock")
+    assert shown(page, '#control-result:has-text("unblocked ")'), page.inner_text("#control-result")
+    assert wait_for(lambda: "blocked" not in page.inner_text("#waiting").lower(), 10.0)
+    assert shown(page, '#timeline li.control:has-text("unblocked ")')
 
 
 def test_a_restarted_planner_is_shown_down_then_up(page: Any, cell: Cell) -> None:

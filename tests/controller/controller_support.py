@@ -7,7 +7,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from tandem.controller import Arrival, Cell, ControlLoop, ControlStep, DaqpSolver, Report
+from tandem.controller import (
+    Arrival,
+    Cell,
+    ControlLoop,
+    ControlStep,
+    DaqpSolver,
+    ReachWorker,
+    Report,
+)
 from tandem.messages import FINAL_STATUSES, RobotCommand
 from tandem.sim import create_backend
 
@@ -19,17 +27,18 @@ class Loop:
     the backend's joint state and objects as just arrived, sends its joint command and
     steps the backend by one period."""
 
-    def __init__(self) -> None:
-        self.backend = create_backend("kinematic")
+    def __init__(self, reach: ReachWorker | None = None, scene: str | None = None) -> None:
+        self.backend = create_backend("kinematic", *(() if scene is None else (scene,)))
         self.cell = Cell(self.backend.describe())
-        self.control = ControlLoop(self.cell, DaqpSolver(), PERIOD_S)
+        self.control = ControlLoop(self.cell, DaqpSolver(), PERIOD_S, reach=reach)
         self.model = self.control.model
         self.controller = self.control.controller
         self.commander = self.control.commander
         self.now = 0.0
         self.reports: list[Report] = []
         self.max_speed_ratio = 0.0
-        self.max_acceleration_ratio = 0.0  # of the commanded velocities' steps
+        self.max_acceleration_ratio = 0.0  # of the commanded velocities' steps, over the
+        # acceleration limit (the stop deceleration for a stopping joint slowing down)
         self.velocity = np.zeros(self.model.size)
 
     def q(self) -> np.ndarray:
@@ -54,9 +63,12 @@ class Loop:
             self.max_speed_ratio, float(np.max(np.abs(velocity) / self.model.velocity_limit))
         )
         acceleration = np.abs(velocity - self.velocity) / PERIOD_S
+        limits = self.controller.acceleration
+        slowing = (np.abs(velocity) <= np.abs(self.velocity)) & (velocity * self.velocity >= 0)
+        stopping = slowing & (limits.stopping if limits.stopping is not None else False)
+        limit = np.where(stopping, limits.stop_limit, limits.limit)
         self.max_acceleration_ratio = max(
-            self.max_acceleration_ratio,
-            float(np.max(acceleration / self.controller.acceleration.limit)),
+            self.max_acceleration_ratio, float(np.max(acceleration / limit))
         )
         self.velocity = velocity
         self.backend.command(output.command)

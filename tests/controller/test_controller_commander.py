@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 import pytest
-from controller_support import Loop
+from controller_support import PERIOD_S, Loop
 
 from tandem.baxter import ARMS
-from tandem.controller import Report
-from tandem.messages import RobotCommand
+from tandem.controller import ACCELERATION_LIMIT, STOP_ACCELERATION_LIMIT, Arrival, Report
+from tandem.controller.commander import SETTLE_S
+from tandem.messages import JointState, RobotCommand
 
 
 def command(id: str, name: str, arm: str = "right", **fields) -> RobotCommand:
@@ -81,7 +84,7 @@ def test_new_command_preempts_and_stop_holds(loop: Loop) -> None:
     reports = loop.step([command("halt", "stop")])
     assert Report("other", "cancelled", "stopped by halt") in reports
     assert Report("halt", "succeeded", "") in reports
-    for _ in range(100):  # it brakes at the acceleration limits, and the hold settles
+    for _ in range(100):  # it brakes at the stop deceleration, and the hold settles
         loop.step()
     held = grippers(loop)
     for _ in range(200):
@@ -90,6 +93,54 @@ def test_new_command_preempts_and_stop_holds(loop: Loop) -> None:
     np.testing.assert_allclose(grippers(loop), held, atol=1e-4)
     # no velocity jumped: not at the start, the pre-emption, the stop or the hold
     assert loop.max_acceleration_ratio <= 1.0 + 1e-9
+
+
+def test_a_stop_brakes_harder_than_the_smooth_limit_and_only_towards_zero(loop: Loop) -> None:
+    loop.step([command("long", "position", pose="retreat")])
+    for _ in range(150):
+        loop.step()
+    fastest = float(np.max(np.abs(loop.velocity)))
+    assert fastest > 0.2, fastest  # under way
+    loop.step([command("halt", "stop", arm="both")])
+    steps = 1
+    while np.max(np.abs(loop.velocity)) > 1e-3:
+        loop.step()
+        steps += 1
+        assert steps < 200, loop.velocity
+    braking_s = steps * PERIOD_S
+    # at the stop deceleration, not the smooth limit's fastest / ACCELERATION_LIMIT
+    assert braking_s <= fastest / STOP_ACCELERATION_LIMIT + 5 * PERIOD_S, braking_s
+    assert braking_s < 0.5 * fastest / ACCELERATION_LIMIT
+    assert loop.max_acceleration_ratio <= 1.0 + 1e-9  # and never faster, nor speeding up
+    for _ in range(int(SETTLE_S / PERIOD_S) + 2):  # settled, back under the smooth limit
+        loop.step()
+    assert not np.any(loop.controller.acceleration.stopping)
+
+
+def test_a_stopped_arm_is_not_pulled_back_by_late_joint_states(loop: Loop) -> None:
+    late: deque[JointState] = deque()  # the states arrive 20 ms after they were measured
+
+    def step(commands: list[RobotCommand] | None = None) -> None:
+        late.append(loop.backend.joint_state())
+        state = late.popleft() if len(late) > 10 else late[0]
+        objects = loop.backend.world_objects()
+        loop.apply(loop.control.step(loop.now, Arrival(state, loop.now), objects, commands or []))
+        loop.backend.step(PERIOD_S)
+        loop.now += PERIOD_S
+
+    step([command("long", "position", pose="retreat")])
+    for _ in range(150):
+        step()
+    assert np.max(np.abs(loop.velocity)) > 0.2
+    step([command("halt", "stop", arm="both")])
+    while np.max(np.abs(loop.velocity)) > 1e-3:
+        step()
+    speeds = []
+    for _ in range(300):
+        step()
+        speeds.append(float(np.max(np.abs(loop.velocity))))
+    # held where it stopped: no correction back to where a late state last showed it
+    assert max(speeds) < 2e-3, max(speeds)
 
 
 def grippers(loop: Loop) -> np.ndarray:

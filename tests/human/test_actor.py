@@ -6,9 +6,22 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tandem.human import HAND, Actor, Primitive, draw_person
-from tandem.human.generation import SCREWING_SEATS, TIP, record_session, screwing_cell
+from tandem.har import Recogniser, load_models, stream_recording
+from tandem.har.defaults import DEFAULT_MODELS
+from tandem.human import DEMO_PERSON, HAND, Actor, Primitive, draw_person
+from tandem.human.generation import (
+    SCREWING_SEATS,
+    TIP,
+    record_session,
+    screwing_cell,
+    wearable_recording,
+)
+from tandem.human.imu import WristImu
+from tandem.human.motionfile import find_motions, load_motions
 from tandem.human.offline import OfflineCell
+from tandem.messages import ObjectPose
+from tandem.planner import find_task, load_task
+from tandem.sim.scene import load_scene
 
 PERIOD = 0.02
 
@@ -104,3 +117,45 @@ def test_idling_fidgets_and_the_same_seed_gives_the_same_session() -> None:
     spread = np.ptp(first.recording.acceleration, axis=0)
     assert spread.max() > 1.0  # it moves (fidgets, scratches, reaches elsewhere)
     assert len(SCREWING_SEATS) == 1
+
+
+def test_a_person_connects_a_table_leg_alone_and_har_sees_each_gesture() -> None:
+    """The table task's h5_human as its motion file has it, in an offline copy of the table
+    cell (the tabletop in its assembly pose): the person takes leg 1, sets it in its slot and
+    turns it in by hand from above, fully; the shipped HAR models see a pick-up, a put-down
+    (setting the leg in) and one screwing."""
+    scene = load_scene("table")
+    assembled = next(seat for seat in scene.seats if seat.name == "tabletop_assembly")
+    objects = [
+        ObjectPose(name=item.name, position=item.pose[:3], orientation=item.pose[3:])
+        for item in scene.movable
+        if item.name != "tabletop"
+    ]
+    objects.append(
+        ObjectPose(name="tabletop", position=assembled.pose[:3], orientation=assembled.pose[3:])
+    )
+    cell = OfflineCell(
+        objects,
+        scene.seats,
+        scene.table.height,
+        grasp_points={item.name: item.grasp_points for item in scene.movable},
+    )
+    table = load_task(find_task("table"))
+    motions = load_motions(find_motions(table), table)
+    person = draw_person(DEMO_PERSON)
+    actor = Actor(person, cell.view(), seed=0, start=0.0)
+    plan = [(name, motions.motion(name, "h5_human")) for name in ("PickUpLeg1", "ScrewLeg1")]
+    for now in np.arange(0.0, 1.5, PERIOD):  # idle first: HAR's windows fill
+        actor.step(float(now))
+        cell.update(actor, float(now), PERIOD)
+        actor.view.on_objects(cell.message())
+    run(actor, cell, plan)
+    leg = cell.objects["leg1"]
+    assert leg.attached_to == "tabletop" and leg.held_by is None
+    assert leg.driven == 1.0
+    assert [p.kind for p in actor.performed] == ["take", "place", "drive"]
+    steps = int(actor.now / PERIOD)
+    recording = wearable_recording(actor, WristImu(person.sensor, 0), steps, 0, "test")
+    recogniser = Recogniser(load_models(DEFAULT_MODELS), wrist=person.body.handedness)
+    events, _ = stream_recording(recogniser, recording)
+    assert [event.label for event in events] == ["pick_up", "put_down", "screwing"], events

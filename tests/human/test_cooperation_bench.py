@@ -17,6 +17,7 @@ def test_a_person_always_makes_the_same_choices() -> None:
         assert plan_run(person, "screwing") == plan_run(person, "screwing")
     orders = {plan_run(person, "screwing").order for person in PERSONS}
     assert orders == set(ORDERS["screwing"])  # the population holds both orders
+    assert {plan_run(person, "table").order for person in PERSONS} == set(ORDERS["table"])
     assert any(plan_run(person, task).mistake for person in PERSONS for task in ORDERS)
 
 
@@ -43,3 +44,24 @@ def test_a_driver_first_person_completes_with_either_policy(tmp_path: Path) -> N
     assert report["completion_rate"] == 1.0 and report["baseline"]["completion_rate"] == 1.0
     assert report["baseline_makespan_s_median"] == fixed["makespan_s"]
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow
+def test_a_person_who_connects_a_table_leg_does_so_with_the_adaptive_planner_only(
+    tmp_path: Path,
+) -> None:
+    """The adaptive planner leaves leg 1 to the person who takes it as soon as its way is
+    open; the fixed plan has the robot connect both legs, the person's way never opens."""
+    person = next(
+        p
+        for p in PERSONS
+        if plan_run(p, "table").order == "leg1-alone" and not plan_run(p, "table").mistake
+    )
+    report = run_benchmark(range(person, person + 1), ("table",), workdir=tmp_path)
+    adaptive, fixed = report["runs"]
+    assert adaptive["completed"] and fixed["completed"], report["runs"]
+    assert adaptive["plan_executed"] == ["h0", "h5_human", "h7", "h31"], adaptive
+    assert fixed["plan_executed"] == ["h0", "h2", "h7", "h31"], fixed
+    assert adaptive["har_misses"] == 0 and adaptive["har_insertions"] == 0, adaptive
+    # the person worked for several seconds with the adaptive planner only
+    assert adaptive["human_idle_s"] < fixed["human_idle_s"] - 5.0, report["runs"]

@@ -21,8 +21,9 @@ def test_the_screwing_motions_give_every_human_action_of_every_hyperarc() -> Non
         "drive",
         "plate_hole",
         "screwdriver",
-        5,
+        40,  # up to: the person stops once the screw is driven fully in
     )
+    assert motions.motion("Screwing", "h4")[0].strokes == 5  # nothing in the hole to drive
     assert drive.tip == (0.0, 0.0, 0.109)
     assert drive.gesture == "screwing"
     assert motions.motion("PickUp") == (Primitive("take", "screw"),)  # out of context
@@ -41,6 +42,11 @@ def test_a_bad_motion_file_names_each_problem() -> None:
                 "PutDown": [{"place": "screw"}],
             },
             "h3": {"PickUp": [{"take": "screwdriver"}], "Screwing": [{"drive": "x", "strokes": 0}]},
+            "h4": {
+                "PickUp": [{"take": "screwdriver"}],
+                "Screwing": [{"drive": "x", "tool": "screwdriver", "handle": [0, 0, 0.1]}],
+            },
+            "h2": {"PutDown": [{"drive": "x", "handle": [0, 0]}]},
         },
     }
     with pytest.raises(MotionFileError) as raised:
@@ -54,6 +60,8 @@ def test_a_bad_motion_file_names_each_problem() -> None:
         "bad.yaml: hyperarcs.h5.PickUp[0]: expected a mapping with one of take",
         "bad.yaml: hyperarcs.h5.PutDown[0]: place needs seat",
         "bad.yaml: hyperarcs.h3.Screwing[0].strokes: must be in [1, 50], got 0",
+        "bad.yaml: hyperarcs.h4.Screwing[0].handle: a handle is for driving by hand",
+        "bad.yaml: hyperarcs.h2.PutDown[0].handle: expected [x, y, z] within 1 m, got [0, 0]",
         "bad.yaml: hyperarcs.h7: no motion for its human action ScrewingInitial",
     ]
     for start in expected:

@@ -3,6 +3,7 @@
 // browser's clock), and window.tandemConsole keeps the changes of the main readouts, for
 // tests and measurements.
 
+import { drawCell, enableTurning, setView } from "./cell.js";
 import { drawGraph, updateGraph } from "./graph.js";
 
 const $ = (id) => document.getElementById(id);
@@ -94,51 +95,12 @@ function onService(row) {
   cells[5].textContent = health.map(([key, value]) => `${key}: ${value}`).join(", ");
 }
 
-const TABLE = { x: [0.4, 1.2], y: [-0.8, 0.8] }; // the shipped cells' table [m, world frame]
-
-function toView(x, y) {
-  // the robot at the top, x forward from it (down the page), y to its left (right on the page)
-  return [200 + y * 230, 20 + x * 270];
-}
-
-function svgElement(name, attributes, parent) {
-  const node = document.createElementNS("http://www.w3.org/2000/svg", name);
-  for (const [key, value] of Object.entries(attributes)) node.setAttribute(key, value);
-  parent.appendChild(node);
-  return node;
-}
-
-function onCell(objects, hand) {
-  const svg = $("cell");
-  svg.replaceChildren();
-  const [left, top] = toView(TABLE.x[0], TABLE.y[0]);
-  const [right, bottom] = toView(TABLE.x[1], TABLE.y[1]);
-  svgElement("rect", { class: "table", x: left, y: top, width: right - left, height: bottom - top }, svg);
-  svgElement("rect", { class: "robot", x: 180, y: 8, width: 40, height: 18, rx: 4 }, svg);
-  svgElement("text", { x: 226, y: 21 }, svg).textContent = "Baxter";
-  svgElement("text", { x: 170, y: bottom + 22 }, svg).textContent = "the person";
-  for (const object of objects) {
-    const [sx, sy] = toView(object.x, object.y);
-    svgElement("circle", { cx: sx, cy: sy, r: 6, class: object.held_by ? "held" : "" }, svg);
-    const label = svgElement("text", { x: sx + 8, y: sy + 4 }, svg);
-    label.textContent = object.name + (object.held_by ? ` (${object.held_by})` : "");
-  }
-  if (hand) {
-    const [hx, hy] = toView(hand.x, hand.y);
-    const [ex, ey] = toView(hand.elbow_x, hand.elbow_y);
-    svgElement("line", { class: "forearm", x1: ex, y1: ey, x2: hx, y2: hy }, svg);
-    svgElement("circle", { class: `hand ${hand.grip}`, cx: hx, cy: hy, r: 9 }, svg);
-    const label = svgElement("text", { x: hx + 11, y: hy + 14 }, svg);
-    label.textContent = `hand, ${hand.grip}` + (hand.action ? `: ${hand.action}` : "");
-  }
-}
-
 function apply(update) {
   switch (update.type) {
     case "state": onState(update); break;
     case "event": onEvent(update); break;
     case "service": onService(update.service); break;
-    case "cell": onCell(update.objects, update.hand); break;
+    case "cell": drawCell($("cell"), update); break;
     case "graph": drawGraph($("graph"), update.layout); break;
   }
 }
@@ -208,6 +170,10 @@ function send(control, fields = {}) {
   socket.send(JSON.stringify({ control, request: String(requests), ...fields }));
 }
 
+enableTurning($("cell"));
+for (const name of ["person", "above", "side"]) {
+  $(`view-${name}`).addEventListener("click", () => setView($("cell"), name));
+}
 $("estop").addEventListener("click", () => {
   trace.stopClickedAt = epochMs();
   send("stop");
