@@ -32,6 +32,7 @@ from .joint_limit_task import JointLimitTask
 from .link_table_task import LinkTableTask
 from .loop import (
     HAND_STALE_AFTER_S,
+    LATEST_STEP_PERIODS,
     NO_JOINT_STATE,
     OBJECTS_STALE_AFTER_S,
     STALE_AFTER_S,
@@ -81,6 +82,7 @@ __all__ = [
     "DEFAULT_SEPARATION",
     "GRIPPER_DOWN",
     "HAND_STALE_AFTER_S",
+    "LATEST_STEP_PERIODS",
     "HOME_POSTURE",
     "NO_JOINT_STATE",
     "OBJECTS_STALE_AFTER_S",

@@ -26,6 +26,10 @@ Staleness rules:
   dropped (a replay or a foreign publisher); once the stream went stale, any stamp starts a
   new one (a restarted backend starts again at 0).
 - A step that raises fails the running actions and commands nothing; the next step goes on.
+
+Each step's cascade is solved for the time since the previous step (at least the control
+period, at most :data:`LATEST_STEP_PERIODS` of them): a loop that runs late, on a loaded
+machine, still brakes and accelerates at its limits per second, not per step.
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ from .solver import QPSolver
 
 __all__ = [
     "HAND_STALE_AFTER_S",
+    "LATEST_STEP_PERIODS",
     "NO_JOINT_STATE",
     "OBJECTS_STALE_AFTER_S",
     "STALE_AFTER_S",
@@ -71,6 +76,9 @@ HAND_STALE_AFTER_S = 0.2
 """A hand pose older than this [s since arrival] is no hand pose (50 Hz nominal)."""
 STALE_WAIT_S = 1.0
 """A command that arrives while the joint state is stale waits this long for a fresh one [s]."""
+LATEST_STEP_PERIODS = 5
+"""A step is solved for at most this many control periods of elapsed time (a longer gap, a
+stall, counts as this long)."""
 NO_JOINT_STATE = "no joint state yet"
 """Why the controller is stale before the first joint state."""
 
@@ -189,6 +197,7 @@ class ControlLoop:
         self.stale = True
         self.stale_reason = NO_JOINT_STATE
         self._waiting: list[_Waiting] = []  # commands that came while the state was stale
+        self._last_step_at: float | None = None  # [s, monotonic]
 
     @property
     def waiting(self) -> int:
@@ -263,7 +272,7 @@ class ControlLoop:
         snapshot = Snapshot(q, state.grippers, poses, now, hand)
         reports += self.commander.step(snapshot, commands)
         self._watch_person(hand, hand_age)
-        result = self.controller.step(q, self.period_s)
+        result = self.controller.step(q, self._step_time(now))
         if result.failed_level is not None:
             self.stats.qp_failures += 1
         self.stats.steps += 1
@@ -274,6 +283,14 @@ class ControlLoop:
             grippers=dict(self.commander.closure),
         )
         return ControlStep(reports, state.stamp, command)
+
+    def _step_time(self, now: float) -> float:
+        """The time [s] this step's cascade is solved for: since the previous step, within
+        one and :data:`LATEST_STEP_PERIODS` control periods."""
+        last, self._last_step_at = self._last_step_at, now
+        if last is None:
+            return self.period_s
+        return min(max(now - last, self.period_s), LATEST_STEP_PERIODS * self.period_s)
 
     def _watch_person(self, hand: HumanHand | None, age: float | None) -> None:
         """Speed and separation monitoring for this step: the person's fresh pose, or a
@@ -335,6 +352,7 @@ class ControlLoop:
             self.stale_reason = reason
         self.stale = True
         self.controller.stopped()
+        self._last_step_at = now  # zero was commanded now
         if arrival is None:
             return ControlStep(reports, 0.0, None)
         zero = JointCommand(

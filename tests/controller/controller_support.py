@@ -25,15 +25,21 @@ PERIOD_S = 0.002
 class Loop:
     """The library's control step against the real kinematic backend: every step gives it
     the backend's joint state and objects as just arrived, sends its joint command and
-    steps the backend by one period."""
+    steps the backend by ``interval_s`` (one period, unless the loop is to run late)."""
 
-    def __init__(self, reach: ReachWorker | None = None, scene: str | None = None) -> None:
+    def __init__(
+        self,
+        reach: ReachWorker | None = None,
+        scene: str | None = None,
+        interval_s: float = PERIOD_S,
+    ) -> None:
         self.backend = create_backend("kinematic", *(() if scene is None else (scene,)))
         self.cell = Cell(self.backend.describe())
         self.control = ControlLoop(self.cell, DaqpSolver(), PERIOD_S, reach=reach)
         self.model = self.control.model
         self.controller = self.control.controller
         self.commander = self.control.commander
+        self.interval_s = interval_s
         self.now = 0.0
         self.reports: list[Report] = []
         self.max_speed_ratio = 0.0
@@ -50,8 +56,8 @@ class Loop:
         state = Arrival(self.backend.joint_state(), self.now)
         output = self.control.step(self.now, state, self.backend.world_objects(), commands or [])
         self.apply(output)
-        self.backend.step(PERIOD_S)
-        self.now += PERIOD_S
+        self.backend.step(self.interval_s)
+        self.now += self.interval_s
         return output.reports
 
     def apply(self, output: ControlStep) -> None:
@@ -62,7 +68,7 @@ class Loop:
         self.max_speed_ratio = max(
             self.max_speed_ratio, float(np.max(np.abs(velocity) / self.model.velocity_limit))
         )
-        acceleration = np.abs(velocity - self.velocity) / PERIOD_S
+        acceleration = np.abs(velocity - self.velocity) / self.interval_s
         limits = self.controller.acceleration
         slowing = (np.abs(velocity) <= np.abs(self.velocity)) & (velocity * self.velocity >= 0)
         stopping = slowing & (limits.stopping if limits.stopping is not None else False)
@@ -77,7 +83,7 @@ class Loop:
     def run(self, command: RobotCommand, limit_s: float = 20.0) -> list[Report]:
         """Sends ``command`` and steps until it is over; returns its reports."""
         self.step([command])
-        for _ in range(int(limit_s / PERIOD_S)):
+        for _ in range(int(limit_s / self.interval_s)):
             if self.final(command.id) is not None:
                 break
             self.step()

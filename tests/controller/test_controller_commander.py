@@ -117,6 +117,24 @@ def test_a_stop_brakes_harder_than_the_smooth_limit_and_only_towards_zero(loop: 
     assert not np.any(loop.controller.acceleration.stopping)
 
 
+def test_a_late_loop_brakes_in_time_not_in_steps() -> None:
+    """A loop that steps every two periods (a loaded machine) stops in the same time as one
+    on schedule, in half the steps, and still within the acceleration limits per second."""
+    late = Loop(interval_s=2 * PERIOD_S)
+    late.step([command("long", "position", pose="retreat")])
+    for _ in range(75):
+        late.step()
+    fastest = float(np.max(np.abs(late.velocity)))
+    assert fastest > 0.2, fastest
+    late.step([command("halt", "stop", arm="both")])
+    started = late.now
+    while np.max(np.abs(late.velocity)) > 1e-3:
+        late.step()
+        assert late.now - started < 0.4, late.velocity
+    assert late.now - started <= fastest / STOP_ACCELERATION_LIMIT + 5 * late.interval_s
+    assert late.max_acceleration_ratio <= 1.0 + 1e-9
+
+
 def test_a_stopped_arm_is_not_pulled_back_by_late_joint_states(loop: Loop) -> None:
     late: deque[JointState] = deque()  # the states arrive 20 ms after they were measured
 
