@@ -31,10 +31,9 @@ ZERO_RAD_S = 1e-3
 """A joint velocity this small [rad/s] counts as zero."""
 STOP_TARGET_MS = 100.0
 GESTURE_TARGET_MS = 200.0
-REACTION_MS = 90.0
-"""Allowed for the controller to act on the stop and settle: a joint state up to its
-staleness limit (50 ms) old, control periods, the joint command's way to the bus; 62 ms
-was seen once, braking from 0.85 rad/s on an idle machine [ms]."""
+FAST_RAD_S = 0.75
+"""The stop is clicked while a joint moves faster than this [rad/s]: braking from a fast
+motion is the case the target is for (the fastest joint reaches about 0.8 rad/s)."""
 STILL_RAD_S = 0.01
 """Once stopped, no joint moves faster than this [rad/s] (the hold's corrections)."""
 
@@ -182,9 +181,8 @@ def test_a_viewer_sees_the_page_and_its_controls_are_refused(
 
 def test_the_stop_button_zeroes_the_joint_velocities_within_100_ms(page: Any, bus: Bus) -> None:
     """The click to the stop on the bus is the console's part; from there the controller
-    brakes at its stop deceleration (``STOP_ACCELERATION_LIMIT``). Over the target (a loaded
-    machine), the test is an expected failure that prints the figures, and fails if the bus,
-    the braking and the controller's reaction do not explain them."""
+    brakes at its stop deceleration (``STOP_ACCELERATION_LIMIT``: 67 ms from 1 rad/s). The
+    figures are printed."""
     velocities: list[tuple[float, float]] = []  # (arrival [s, epoch], largest |velocity|)
 
     def record(command: JointCommand, key: str) -> None:
@@ -207,8 +205,8 @@ def test_the_stop_button_zeroes_the_joint_velocities_within_100_ms(page: Any, bu
         ),
     )
 
-    def moving() -> bool:  # in the middle of a motion, not at its end
-        return bool(velocities) and velocities[-1][1] > 0.2
+    def moving() -> bool:  # in the middle of a fast motion, not at its end
+        return bool(velocities) and velocities[-1][1] > FAST_RAD_S
 
     at_click = 0.0
     for _ in range(3):  # a click that came as a motion ended measures nothing: again
@@ -241,7 +239,10 @@ def test_the_stop_button_zeroes_the_joint_velocities_within_100_ms(page: Any, bu
         f"{to_bus_ms:.1f} ms; fastest joint at the click {at_click:.3f} rad/s, at most "
         f"{peak:.3f} rad/s: {braking_ms:.0f} ms of braking at {STOP_ACCELERATION_LIMIT:g} rad/s^2)"
     )
-    assert to_bus_ms <= STOP_TARGET_MS
+    assert latency_ms <= STOP_TARGET_MS, (
+        f"{latency_ms:.1f} ms from the click to zero velocity: {to_bus_ms:.1f} ms to the bus, "
+        f"{braking_ms:.0f} ms braking from {peak:.3f} rad/s"
+    )
     assert shown(page, '#control-result:has-text("both arms stopped")')
     assert "paused" in page.inner_text("#mode")
     assert page.inner_text("#waiting") == "Paused by the operator"
@@ -256,12 +257,6 @@ def test_the_stop_button_zeroes_the_joint_velocities_within_100_ms(page: Any, bu
     assert wait_for(lambda: "paused" not in page.inner_text("#mode"), 5.0)
     resumed = time.time()
     assert wait_for(lambda: any(t > resumed and v > 0.05 for t, v in list(velocities)), 20.0)
-    if latency_ms > STOP_TARGET_MS:  # a loaded machine: said so, if the controller explains it
-        assert latency_ms <= to_bus_ms + braking_ms + REACTION_MS, f"{latency_ms:.1f} ms"
-        pytest.xfail(
-            f"target not met: {latency_ms:.0f} ms from the click to zero velocity, "
-            f"{to_bus_ms:.0f} ms of them to the bus and {braking_ms:.0f} ms braking"
-        )
 
 
 def screen_points(page: Any, selector: str) -> list[tuple[float, float]]:
