@@ -13,6 +13,7 @@ from tandem.errors import TandemError
 from tandem.human import (
     ATTEMPTS,
     RECOGNITION_WAIT_S,
+    STATE_WAIT_S,
     Actor,
     CellView,
     HumanError,
@@ -40,7 +41,11 @@ Mode = Literal["normal", "null", "ambiguous", "stuck"]
 
 
 def state(
-    seq: int, mode: Mode = "normal", agent: str = "human", hyperarc: str = "h5"
+    seq: int,
+    mode: Mode = "normal",
+    agent: str = "human",
+    hyperarc: str = "h5",
+    action: str = "PickUp",
 ) -> PlannerState:
     return PlannerState(
         task="screwing",
@@ -49,7 +54,7 @@ def state(
         mode=mode,
         remaining_cost=10.0,
         plan=(hyperarc,),
-        next=(NextAction(agent=agent, action="PickUp", hyperarc=hyperarc),),
+        next=(NextAction(agent=agent, action=action, hyperarc=hyperarc),),
         hypotheses=1,
         nodes={},
         hyperarcs={},
@@ -191,3 +196,42 @@ def test_an_entry_of_a_named_hyperarc_starts_as_soon_as_that_hyperarc_is_active(
     person.on_state(replace(robot_turn, seq=2, hyperarcs={"h5": "active"}))
     person.step(0.2)
     assert person.acting and actor.action == "PickUp" and actor.changes[-1][2] == "screw"
+
+
+def test_after_a_recognised_entry_the_person_waits_for_the_planners_next_state() -> None:
+    """The planner's state that still asks for the pick-up HAR has just recognised says
+    nothing of the branch: the person waits for the state that follows, and screws as that
+    one's hyperarc says (h4: the driver alone, 5 strokes, not the motion file's default)."""
+    person, actor = performer("PickUp,Screwing")
+    see_the_cell(actor)
+    performed: list[tuple[str, tuple]] = []
+    perform = actor.perform
+    actor.perform = lambda action, primitives: (  # type: ignore[method-assign]
+        performed.append((action, primitives)),
+        perform(action, primitives),
+    )
+    person.on_state(state(1, hyperarc="h4"))
+    person.step(0.1)
+    assert [action for action, _ in performed] == ["PickUp"]
+    person.on_gesture("pick_up")
+    person.step(0.2)
+    person.step(0.2 + STATE_WAIT_S / 2)  # the stale state would still make it the person's turn
+    assert [action for action, _ in performed] == ["PickUp"] and not person.acting
+    person.on_state(state(2, hyperarc="h4", action="Screwing"))
+    person.step(0.3 + STATE_WAIT_S / 2)
+    assert [action for action, _ in performed] == ["PickUp", "Screwing"]
+    assert performed[-1][1] == MOTIONS.motion("Screwing", "h4")
+    assert MOTIONS.motion("Screwing", "h4") != MOTIONS.motion("Screwing", None)
+
+
+def test_without_a_newer_state_the_person_goes_on_after_a_while() -> None:
+    person, actor = performer("PickUp,PickUp")
+    see_the_cell(actor)
+    person.on_state(state(1, hyperarc="h5"))
+    person.step(0.1)
+    person.on_gesture("pick_up")
+    person.step(0.2)
+    person.step(0.2 + STATE_WAIT_S - 0.01)
+    assert not person.acting
+    person.step(0.2 + STATE_WAIT_S + 0.01)
+    assert person.acting and person.position == 1

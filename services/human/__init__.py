@@ -20,7 +20,7 @@ from .motionfile import (
     load_motions,
     motions_from_dict,
 )
-from .performer import ATTEMPTS, RECOGNITION_WAIT_S, Performer
+from .performer import ATTEMPTS, RECOGNITION_WAIT_S, STATE_WAIT_S, Performer
 from .population import (
     DEMO_PERSON,
     HELD_OUT_START,
@@ -45,6 +45,7 @@ __all__ = [
     "MOTIONS_DIR",
     "RATE_HZ",
     "RECOGNITION_WAIT_S",
+    "STATE_WAIT_S",
     "TRAINING_IDS",
     "Actor",
     "ArmPose",

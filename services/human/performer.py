@@ -7,6 +7,9 @@ as soon as it is open to them, whatever the robot is doing then: in the table ta
 robot was about to fetch).
 What the action physically does comes from the task's motion file, for the hyperarc the
 planner names (:mod:`.motionfile`); the person acts only once it has seen the cell's objects.
+Once HAR recognised an entry, the next waits for the planner's state that follows (up to
+:data:`STATE_WAIT_S`): the person sees what the planner made of the gesture before going on,
+so that a branch's motion does not depend on which of two messages came first.
 A performance that HAR does not recognise within :data:`RECOGNITION_WAIT_S` after it ends is
 tried again, up to :data:`ATTEMPTS` times in all (in the cell as it is then: a pick-up whose
 first try took hold begins by putting the object back, so that the gesture is whole again).
@@ -23,12 +26,14 @@ from .motionfile import Primitive, TaskMotions
 from .sequence import Entry
 from .wearable import Batch, Wearable
 
-__all__ = ["ATTEMPTS", "RECOGNITION_WAIT_S", "Performer"]
+__all__ = ["ATTEMPTS", "RECOGNITION_WAIT_S", "STATE_WAIT_S", "Performer"]
 
 RECOGNITION_WAIT_S = 4.0
 """How long after a performance ends its gesture may still be recognised [s]."""
 ATTEMPTS = 3
 """Performances of one entry before moving on."""
+STATE_WAIT_S = 1.0
+"""How long after a recognised entry the next waits for a newer planner state [s]."""
 
 log = logging.getLogger("tandem.human")
 
@@ -63,6 +68,8 @@ class Performer:
         self.acting = False
         self.recognised: list[str] = []
         self.performed_at: float | None = None
+        self.recognised_at: tuple[int, float] | None = None
+        """The planner state's ``seq`` and the time [s] when the last entry was recognised."""
         self.handovers: set[tuple[str, str]] = set()
         self.looks: frozenset[str] = frozenset()
         """The gestures the action under way looks like: its own and its primitives' (a
@@ -113,6 +120,7 @@ class Performer:
         if self.acting:
             if entry.gesture in self.recognised:  # HAR saw it: on to the next entry
                 log.info("%s recognised", entry.action)
+                self.recognised_at = (-1 if self.state is None else self.state.seq, now)
                 self._next_entry()
             elif self.actor.busy:
                 pass
@@ -121,6 +129,11 @@ class Performer:
             elif now - self.performed_at > RECOGNITION_WAIT_S:
                 self._retry(entry)
             return
+        if self.recognised_at is not None:
+            seq, at = self.recognised_at
+            if (self.state is None or self.state.seq <= seq) and now - at < STATE_WAIT_S:
+                return
+            self.recognised_at = None
         seen = self.actor.view.stamp >= 0.0
         if seen and self.state is not None and self._due(entry, self.state):
             hyperarc = entry.hyperarc or self._hyperarc(entry.action, self.state)
