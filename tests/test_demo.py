@@ -48,20 +48,14 @@ def test_optimal_order(tmp_path: Path, backend: str) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    ("backend", "sim_time"),
-    [("kinematic", True), ("mujoco", False)],
-    ids=["kinematic", "mujoco-wall"],
-)
-def test_human_takes_the_h5_branch(tmp_path: Path, backend: str, sim_time: bool) -> None:
+@pytest.mark.parametrize("backend", ["kinematic", "mujoco"])
+def test_human_takes_the_h5_branch(tmp_path: Path, backend: str) -> None:
     # after h8, PickUp fits h4 and h5 (ambiguous); PutDown then commits to h5. The planner
     # expects the cheaper h4's pick-up (the driver): the person chooses h5's (the screw).
-    # On MuJoCo the cell runs on the wall clock, as with a real robot; elsewhere on its own.
     code, summary, log = run_demo(
         tmp_path,
         *("--backend", backend),
         *("--human-sequence", "PickUp@h5,PutDown,PickUp,Screwing,PutDown"),
-        sim_time=sim_time,
     )
     assert code == 0, log[-4000:]
     assert summary["solved"] is True
