@@ -140,13 +140,21 @@ def test_a_spurious_gesture_waits_in_null_mode_and_the_task_goes_on(tmp_path: Pa
 
 
 @pytest.mark.slow
-def test_wrong_sequence_ends_with_a_clear_report(tmp_path: Path) -> None:
+def test_a_sequence_that_stops_short_ends_with_a_clear_report(tmp_path: Path) -> None:
+    """The person picks up the screw and does nothing more: once nothing happened for the
+    demo's stall time, the demo fails saying where the planner is and what it waits for (the
+    pick-up fits both branches: the driver's and the screw's)."""
     code, summary, log = run_demo(
-        tmp_path, "--backend", "kinematic", "--human-sequence", "Screwing", timeout_s=300
+        tmp_path, "--backend", "kinematic", "--human-sequence", "PickUp@h5", timeout_s=300
     )
     assert code == 1, log[-4000:]
     assert summary["solved"] is False
-    assert "the plan waits for" in summary["error"]
+    assert summary["human_actions"] == ["pick_up"]
+    assert "nothing happened for 30 s" in summary["error"], summary["error"]
+    assert summary["error"].endswith(
+        "mode ambiguous (pick_up by human fits h4 or h5); "
+        "the plan waits for Screwing by human (h4), PutDown by human (h5)"
+    ), summary["error"]
 
 
 def test_unknown_action_in_the_sequence_is_refused(tmp_path: Path) -> None:
