@@ -111,6 +111,11 @@ class Gesture(Message, frozen=True):
     seq: Annotated[int, Bounds(0)]
     source: str = "har"
 
+    @property
+    def stream(self) -> str:
+        """The gesture's stream, ``source/wearer``: where its ``seq`` counts."""
+        return f"{self.source}/{self.wearer}"
+
     def invariant(self) -> tuple[str, str] | None:
         if self.t_end < self.t_start:
             return "t_end", f"{self.t_end} is before t_start {self.t_start}"
@@ -163,6 +168,8 @@ class PlannerState(Message, frozen=True):
         run: The planner run's id, part of every command id.
         paused: An operator paused the planner: no robot command goes out until resumed.
         progress: Hyperarc name -> indices of its finished steps, for the hyperarcs under way.
+        gestures: Gesture stream (``source/wearer``) -> ``seq`` of its newest gesture the
+            state has taken in: a wearer sees whether the state follows its gesture.
     """
 
     task: str
@@ -182,6 +189,7 @@ class PlannerState(Message, frozen=True):
     run: str = ""
     paused: bool = False
     progress: dict[str, tuple[int, ...]] = field(default_factory=dict)
+    gestures: dict[str, int] = field(default_factory=dict)
 
 
 class Suggestion(Message, frozen=True):

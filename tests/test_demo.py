@@ -18,20 +18,37 @@ from tandem.config import BusConfig
 from tandem.inject import inject_gesture
 from tandem.messages import TOPICS
 
+Run = tuple[dict, list[object]]
+"""A demo's summary, and the controller's separations from the person seen meanwhile."""
 
-@pytest.mark.slow
-@pytest.mark.parametrize("backend", ["kinematic", "mujoco"])
-def test_optimal_order(tmp_path: Path, backend: str) -> None:
+
+def run_watching_the_separation(tmp_path: Path, *arguments: str) -> Run:
+    """A demo run (it must succeed), watching the controller's separation from the person in
+    its status until it has one."""
     separations: list[object] = []
 
     def watch_the_separation(config: BusConfig) -> None:
-        """The controller's separation from the person, from its status, until it has one."""
         with Bus("separation", config) as bus:
             wait_for(lambda: separations.append(health(bus, "controller", "separation_m")) or
                      separations[-1] is not None, 240.0, 0.5)  # fmt: skip
 
-    code, summary, log = run_demo(tmp_path, "--backend", backend, during=watch_the_separation)
+    code, summary, log = run_demo(tmp_path, *arguments, during=watch_the_separation)
     assert code == 0, log[-4000:]
+    return summary, separations
+
+
+@pytest.fixture(scope="module")
+def seeded_runs(tmp_path_factory: pytest.TempPathFactory) -> list[Run]:
+    """Two kinematic demos of the same person and seed, under simulated time."""
+    return [
+        run_watching_the_separation(
+            tmp_path_factory.mktemp(f"seeded{index}"), "--backend", "kinematic", "--seed", "7"
+        )
+        for index in range(2)
+    ]
+
+
+def check_the_optimal_order(summary: dict, separations: list[object]) -> None:
     # the controller monitored the person the demo's person process published
     assert separations and isinstance(separations[-1], float), separations
     assert summary["solved"] is True
@@ -45,6 +62,16 @@ def test_optimal_order(tmp_path: Path, backend: str) -> None:
     plate = summary["object_positions"]["plate"]
     assert plate[1] > 0.2, plate  # from the right of the table (y = -0.30) to its final place
     assert summary["gesture_to_command_ms_median"] is not None
+
+
+@pytest.mark.slow
+def test_optimal_order_on_the_kinematic_backend(seeded_runs: list[Run]) -> None:
+    check_the_optimal_order(*seeded_runs[0])
+
+
+@pytest.mark.slow
+def test_optimal_order_on_mujoco(tmp_path: Path) -> None:
+    check_the_optimal_order(*run_watching_the_separation(tmp_path, "--backend", "mujoco"))
 
 
 @pytest.mark.slow
@@ -164,16 +191,10 @@ def test_unknown_action_in_the_sequence_is_refused(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_the_same_person_and_seed_give_the_same_run(tmp_path: Path) -> None:
+def test_the_same_person_and_seed_give_the_same_run(seeded_runs: list[Run]) -> None:
     """Under simulated time, the person's choices and motion follow from the person and the
     seed: the gestures, the plan and the robot's commands come out the same."""
-    runs = []
-    for index in range(2):
-        code, summary, log = run_demo(
-            tmp_path / str(index), "--backend", "kinematic", "--seed", "7"
-        )
-        assert code == 0, log[-4000:]
-        runs.append(summary)
+    runs = [summary for summary, _ in seeded_runs]
     first, second = runs
     for field in ("human_actions", "plan_executed", "modes"):
         assert first[field] == second[field], field
@@ -184,4 +205,5 @@ def test_the_same_person_and_seed_give_the_same_run(tmp_path: Path) -> None:
         for run in runs
     ]
     assert commands[0] == commands[1], [run["robot_commands"] for run in runs]
-    assert first["makespan_s"] == pytest.approx(second["makespan_s"], abs=0.5)
+    # the person finishes an idle move (0.5-1.2 s) that began as their turn came (docs/sim-time.md)
+    assert first["makespan_s"] == pytest.approx(second["makespan_s"], abs=1.5)

@@ -38,6 +38,7 @@ HYPERARCS = task_hyperarcs(TASK)
 MOTIONS = load_motions(find_motions(TASK), TASK)
 
 Mode = Literal["normal", "null", "ambiguous", "stuck"]
+STREAM = "har/person-1007"
 
 
 def state(
@@ -46,6 +47,7 @@ def state(
     agent: str = "human",
     hyperarc: str = "h5",
     action: str = "PickUp",
+    gestures: dict[str, int] | None = None,
 ) -> PlannerState:
     return PlannerState(
         task="screwing",
@@ -58,6 +60,7 @@ def state(
         hypotheses=1,
         nodes={},
         hyperarcs={},
+        gestures=gestures or {},
     )
 
 
@@ -200,8 +203,9 @@ def test_an_entry_of_a_named_hyperarc_starts_as_soon_as_that_hyperarc_is_active(
 
 def test_after_a_recognised_entry_the_person_waits_for_the_planners_next_state() -> None:
     """The planner's state that still asks for the pick-up HAR has just recognised says
-    nothing of the branch: the person waits for the state that follows, and screws as that
-    one's hyperarc says (h4: the driver alone, 5 strokes, not the motion file's default)."""
+    nothing of the branch: the person waits for a state that has taken the gesture in, and
+    screws as that one's hyperarc says (h4: the driver alone, 5 strokes, not the motion file's
+    default)."""
     person, actor = performer("PickUp,Screwing")
     see_the_cell(actor)
     performed: list[tuple[str, tuple]] = []
@@ -213,23 +217,36 @@ def test_after_a_recognised_entry_the_person_waits_for_the_planners_next_state()
     person.on_state(state(1, hyperarc="h4"))
     person.step(0.1)
     assert [action for action, _ in performed] == ["PickUp"]
-    person.on_gesture("pick_up")
+    person.on_gesture("pick_up", STREAM, 4)
     person.step(0.2)
+    person.on_state(state(2, hyperarc="h4", gestures={STREAM: 3}))  # not yet this gesture
     person.step(0.2 + STATE_WAIT_S / 2)  # the stale state would still make it the person's turn
     assert [action for action, _ in performed] == ["PickUp"] and not person.acting
-    person.on_state(state(2, hyperarc="h4", action="Screwing"))
+    person.on_state(state(3, hyperarc="h4", action="Screwing", gestures={STREAM: 4}))
     person.step(0.3 + STATE_WAIT_S / 2)
     assert [action for action, _ in performed] == ["PickUp", "Screwing"]
     assert performed[-1][1] == MOTIONS.motion("Screwing", "h4")
     assert MOTIONS.motion("Screwing", "h4") != MOTIONS.motion("Screwing", None)
 
 
-def test_without_a_newer_state_the_person_goes_on_after_a_while() -> None:
+def test_a_state_that_took_the_gesture_in_first_needs_no_wait() -> None:
+    person, actor = performer("PickUp,Screwing")
+    see_the_cell(actor)
+    person.on_state(state(1, hyperarc="h4"))
+    person.step(0.1)
+    person.on_state(state(2, hyperarc="h4", action="Screwing", gestures={STREAM: 0}))
+    person.on_gesture("pick_up", STREAM, 0)  # came after the state that follows it
+    person.step(0.2)
+    person.step(0.21)
+    assert person.acting and person.position == 1
+
+
+def test_without_a_state_that_took_the_gesture_in_the_person_goes_on_after_a_while() -> None:
     person, actor = performer("PickUp,PickUp")
     see_the_cell(actor)
     person.on_state(state(1, hyperarc="h5"))
     person.step(0.1)
-    person.on_gesture("pick_up")
+    person.on_gesture("pick_up", STREAM, 0)
     person.step(0.2)
     person.step(0.2 + STATE_WAIT_S - 0.01)
     assert not person.acting

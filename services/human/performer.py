@@ -7,9 +7,9 @@ as soon as it is open to them, whatever the robot is doing then: in the table ta
 robot was about to fetch).
 What the action physically does comes from the task's motion file, for the hyperarc the
 planner names (:mod:`.motionfile`); the person acts only once it has seen the cell's objects.
-Once HAR recognised an entry, the next waits for the planner's state that follows (up to
-:data:`STATE_WAIT_S`): the person sees what the planner made of the gesture before going on,
-so that a branch's motion does not depend on which of two messages came first.
+Once HAR recognised an entry, the next waits for a planner's state that has taken that
+gesture in (up to :data:`STATE_WAIT_S`): the person sees what the planner made of the gesture
+before going on, so that a branch's motion does not depend on which message came first.
 A performance that HAR does not recognise within :data:`RECOGNITION_WAIT_S` after it ends is
 tried again, up to :data:`ATTEMPTS` times in all (in the cell as it is then: a pick-up whose
 first try took hold begins by putting the object back, so that the gesture is whole again).
@@ -33,7 +33,8 @@ RECOGNITION_WAIT_S = 4.0
 ATTEMPTS = 3
 """Performances of one entry before moving on."""
 STATE_WAIT_S = 1.0
-"""How long after a recognised entry the next waits for a newer planner state [s]."""
+"""How long after a recognised entry the next waits for a planner state that has taken its
+gesture in [s]."""
 
 log = logging.getLogger("tandem.human")
 
@@ -67,9 +68,11 @@ class Performer:
         self.state: PlannerState | None = None
         self.acting = False
         self.recognised: list[str] = []
+        self.gesture_ids: dict[str, tuple[str, int]] = {}
+        """Label -> stream and ``seq`` of its newest recognised gesture."""
         self.performed_at: float | None = None
-        self.recognised_at: tuple[int, float] | None = None
-        """The planner state's ``seq`` and the time [s] when the last entry was recognised."""
+        self.recognised_at: tuple[str, int, float] | None = None
+        """The stream and ``seq`` of the gesture that last recognised an entry, and when [s]."""
         self.handovers: set[tuple[str, str]] = set()
         self.looks: frozenset[str] = frozenset()
         """The gestures the action under way looks like: its own and its primitives' (a
@@ -84,11 +87,13 @@ class Performer:
         if self.state is None or state.seq > self.state.seq:
             self.state = state
 
-    def on_gesture(self, label: str) -> None:
-        """Takes a gesture HAR recognised on this person's wearable."""
+    def on_gesture(self, label: str, stream: str = "", seq: int = -1) -> None:
+        """Takes a gesture HAR recognised on this person's wearable, with its stream
+        (``source/wearer``) and ``seq``, as the planner's state names them."""
         if not self.acting or label not in self.looks:
             self.insertions += 1
         self.recognised.append(label)
+        self.gesture_ids[label] = (stream, seq)
 
     def progress(self) -> dict[str, str | float | bool]:
         """Entries performed, entries in all, the current entry's action, whether acting (its
@@ -120,7 +125,7 @@ class Performer:
         if self.acting:
             if entry.gesture in self.recognised:  # HAR saw it: on to the next entry
                 log.info("%s recognised", entry.action)
-                self.recognised_at = (-1 if self.state is None else self.state.seq, now)
+                self.recognised_at = (*self.gesture_ids.get(entry.gesture, ("", -1)), now)
                 self._next_entry()
             elif self.actor.busy:
                 pass
@@ -130,8 +135,9 @@ class Performer:
                 self._retry(entry)
             return
         if self.recognised_at is not None:
-            seq, at = self.recognised_at
-            if (self.state is None or self.state.seq <= seq) and now - at < STATE_WAIT_S:
+            stream, seq, at = self.recognised_at
+            taken = self.state is not None and self.state.gestures.get(stream, -1) >= seq
+            if not taken and now - at < STATE_WAIT_S:
                 return
             self.recognised_at = None
         seen = self.actor.view.stamp >= 0.0

@@ -125,7 +125,7 @@ class HumanService(Service):
         ``min_confidence`` or above (the planner ignores the others): otherwise the person,
         seeing no response, performs the action again."""
         if gesture.wearer == self.wearer and gesture.confidence >= self.min_confidence:
-            self.performer.on_gesture(gesture.label)
+            self.performer.on_gesture(gesture.label, gesture.stream, gesture.seq)
 
     def on_objects(self, objects: WorldObjects, key: str) -> None:
         self.view.on_objects(objects)

@@ -250,7 +250,7 @@ class Cooperation:
     def on_gesture(self, gesture: Gesture, now: float) -> Publication:
         """A recognised gesture: a human event, unless it was seen already or no action of
         the task uses its label."""
-        stream = f"{gesture.source}/{gesture.wearer}"
+        stream = gesture.stream
         if gesture.seq <= self.last_gesture_seq.get(stream, -1):
             log.info("gesture %s seq %d from %s seen already", gesture.label, gesture.seq, stream)
             return Publication()
@@ -550,6 +550,7 @@ class Cooperation:
             run=self.journal.run,
             paused=self.operator_paused,
             progress=snapshot.progress,
+            gestures=dict(self.last_gesture_seq),
         )
 
     def _log(self, what: str, outcome: Outcome) -> None:
