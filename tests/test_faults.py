@@ -29,9 +29,9 @@ from support.bus import (
 )
 from support.demo import PIPELINE_PERSON
 from support.netns import Partition, PartitionUnavailable
-from support.router import Router, free_port, wait_for
+from support.router import Router, wait_for
 from tandem.bus import Bus
-from tandem.config import BusConfig
+from tandem.config import BusConfig, loopback_cell
 from tandem.launcher import tandem_command
 from tandem.messages import FINAL_STATUSES, TOPICS, JointState, RobotCommand, RobotFeedback
 from tandem.planner import find_task
@@ -356,16 +356,8 @@ def test_every_service_sigkilled_in_turn_during_the_demo(tmp_path: Path) -> None
     the test SIGKILLs each service in turn (the backend and the controller during the robot's
     first hyperarc, HAR and the planner once the person takes part) and checks that the task
     still completes, with every event journaled once."""
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    prefix = f"kill{os.getpid()}"
     state_dir = tmp_path / "state"
-    env = dict(
-        os.environ,
-        TANDEM_CONNECT=endpoint,
-        TANDEM_LISTEN=endpoint,
-        TANDEM_PREFIX=prefix,
-        TANDEM_STATE_DIR=str(state_dir),
-    )
+    config, env = loopback_cell(f"kill{os.getpid()}", state_dir)
     log = tmp_path / "cell.log"
     with log.open("w") as output:
         cell = subprocess.Popen(
@@ -378,7 +370,6 @@ def test_every_service_sigkilled_in_turn_during_the_demo(tmp_path: Path) -> None
     demo: subprocess.Popen[str] | None = None
     killed: list[str] = []
     try:
-        config = BusConfig(connect=(endpoint,), listen=(endpoint,), prefix=prefix)
         expected = {spec.name for spec in SERVICES}
         assert wait_for(lambda: set(_children(cell.pid)) == expected, 60.0, 0.1), log.read_text()
         with Bus("watch", config) as bus:

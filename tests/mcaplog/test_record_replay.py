@@ -27,9 +27,9 @@ from mcap.records import Schema
 
 from support.bus import Recorder, running_service, service_status
 from support.demo import PIPELINE_PERSON
-from support.router import Router, free_port, wait_for
+from support.router import Router, wait_for
 from tandem.bus import Bus
-from tandem.config import BusConfig
+from tandem.config import BusConfig, loopback_cell
 from tandem.controller.model import RobotModel
 from tandem.launcher import tandem_command
 from tandem.mcaplog import RecordedMessage, read_messages
@@ -110,17 +110,8 @@ def recorded_demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Recorded
     """``tandem record``, then ``tandem up`` (kinematic) under it, then ``tandem demo``
     joining the cell; the recorder is stopped (SIGINT) once the demo is over."""
     directory = tmp_path_factory.mktemp("recorded-demo")
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    prefix = f"rec{os.getpid()}"
-    env = dict(
-        os.environ,
-        TANDEM_CONNECT=endpoint,
-        TANDEM_LISTEN=endpoint,
-        TANDEM_PREFIX=prefix,
-        TANDEM_STATE_DIR=str(directory / "state"),
-        PYTHONUNBUFFERED="1",
-    )
-    config = BusConfig(connect=(endpoint,), listen=(), prefix=prefix)
+    config, cell_environment = loopback_cell(f"rec{os.getpid()}", directory / "state")
+    env = cell_environment | {"PYTHONUNBUFFERED": "1"}
     path = directory / "demo.mcap"
     # the recorder first, waiting for the router: the planner sends the task's first robot
     # steps as soon as it is up, and the recording is to hold them

@@ -9,8 +9,7 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 
-from support.router import free_port
-from tandem.config import BusConfig
+from tandem.config import BusConfig, loopback_cell
 from tandem.human import DEMO_PERSON
 from tandem.launcher import tandem_command
 
@@ -32,17 +31,9 @@ def run_demo(
     told (``--sim-time``: the cell runs as fast as its services allow), and ``during(config)``
     in a thread meanwhile, ``config`` the cell's bus; returns the exit code, the JSON summary
     (empty if none) and the log (stderr and the cell's)."""
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    env = dict(
-        os.environ,
-        TANDEM_CONNECT=endpoint,
-        TANDEM_LISTEN=endpoint,
-        TANDEM_PREFIX=f"demo{os.getpid()}",
-        TANDEM_STATE_DIR=str(tmp_path / "state"),
-        MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"),
-    )
+    config, env = loopback_cell(f"demo{os.getpid()}", tmp_path / "state")
+    env["MUJOCO_GL"] = os.environ.get("MUJOCO_GL", "egl")
     if during is not None:
-        config = BusConfig(connect=(endpoint,), listen=(), prefix=env["TANDEM_PREFIX"])
         threading.Thread(target=during, args=(config,), daemon=True).start()
     result = subprocess.run(
         [
