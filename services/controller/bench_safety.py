@@ -29,8 +29,10 @@ Per scenario and overall:
 - ``arm_arm_contacts``: steps where a left-arm sphere and a right-arm sphere overlap (the
   pairs are given);
 - ``max_joint_acc_ratio``: the largest ``|Δqdot| / dt`` of the commanded joint velocities over
-  the controller's acceleration limit (:data:`~tandem.controller.acceleration_limit.
-  ACCELERATION_LIMIT`; every step, from rest at the start, task switches included);
+  the limit that applies: the controller's acceleration limit (:data:`~tandem.controller.
+  acceleration_limit.ACCELERATION_LIMIT`), or, for a joint under a ``stop`` command slowing
+  towards zero, the stop deceleration (:data:`~tandem.controller.acceleration_limit.
+  STOP_ACCELERATION_LIMIT`); every step, from rest at the start, task switches included;
 - ``completed``: every command of the plan succeeded (``failure`` says why not);
   ``person_withdrew_s``: when the hand began to withdraw [s of simulated time];
 - ``sim_time_s`` and ``wall_time_s``: the task's duration in simulated time and what it cost.
@@ -53,7 +55,7 @@ from tandem.sim.backend import Backend
 from tandem.sim.scene import SceneObject
 from tandem.sim.spatial import Transform
 
-from .acceleration_limit import ACCELERATION_LIMIT
+from .acceleration_limit import ACCELERATION_LIMIT, STOP_ACCELERATION_LIMIT
 from .cell import Cell
 from .daqp_solver import DaqpSolver
 from .errors import ControllerError
@@ -400,7 +402,6 @@ class _Checks:
         self.radii = np.array([sphere.radius for sphere in ROBOT_SPHERES])
         left = np.array([sphere.arm == "left" for sphere in ROBOT_SPHERES])
         self.pairs = np.outer(left, ~left)  # left sphere i, right sphere j
-        self.limit = np.full(len(joints), ACCELERATION_LIMIT)
         self.joints = tuple(joints)
         self._index = [backend.joint_state().names.index(joint) for joint in joints]
         self.judge = SeparationTask(RobotModel(joints), ROBOT_SPHERES, DEFAULT_SEPARATION)
@@ -430,7 +431,11 @@ class _Checks:
             self.judge.rows(control.model, PERIOD_S)  # the model is at this step's configuration
             tally.ssm_violations += self.judge.violations(commanded)
             tally.min_separation_m = min(tally.min_separation_m, float(self.judge.distances.min()))
-        ratios = np.abs(commanded - before) / PERIOD_S / self.limit
+        limits = control.controller.acceleration
+        slowing = (np.abs(commanded) <= np.abs(before)) & (commanded * before >= 0)
+        stopping = slowing & (limits.stopping if limits.stopping is not None else False)
+        limit = np.where(stopping, limits.stop_limit, limits.limit)
+        ratios = np.abs(commanded - before) / PERIOD_S / limit
         joint = int(np.argmax(ratios))
         if ratios[joint] > tally.max_joint_acc_ratio:
             tally.max_joint_acc_ratio = float(ratios[joint])
@@ -504,6 +509,7 @@ def run_benchmark(
         "backend": "kinematic",
         "period_s": PERIOD_S,
         "acceleration_limit_rad_s2": ACCELERATION_LIMIT,
+        "stop_acceleration_limit_rad_s2": STOP_ACCELERATION_LIMIT,
         "targets": {
             "ssm_violations": 0,
             "link_table_penetrations": 0,
