@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import json
 import logging
 import os
@@ -220,8 +221,6 @@ SERVICE_BENCHMARKS = {
 
 
 def _bench_service(arguments: argparse.Namespace) -> int:
-    import importlib
-
     module = importlib.import_module(SERVICE_BENCHMARKS[arguments.what][0])
     report = module.run_benchmark()
     print(json.dumps(report, indent=2) if arguments.json else module.format_report(report))
@@ -311,21 +310,31 @@ def _add_secure_options(parser: argparse.ArgumentParser, what: str) -> None:
     )
 
 
-def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The parser of every ``tandem`` command; of ``graph`` alone when that is the
-    ``command`` to run, so that it imports only the planner's modules."""
-    from tandem.planner.cli import register as register_graph
+SERVICE_COMMANDS = {"graph": "tandem.planner.cli", "har": "tandem.har.cli", "sim": "tandem.sim.cli"}
+"""The commands a service's library registers, by name: the module whose ``register`` adds it."""
 
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of ``tandem``: of ``command`` alone when it is one of
+    :data:`SERVICE_COMMANDS`, of the spine's commands alone when it is one of them, and of every
+    command otherwise (help, a mistyped command). So a service's ``tandem run`` does not import
+    HAR's training, and ``tandem graph`` imports only the planner's modules."""
     parser = argparse.ArgumentParser(
         prog="tandem", description="Adaptive human-robot cooperation for assembly."
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    if command == "graph":
-        register_graph(commands)
+    if command in SERVICE_COMMANDS:
+        importlib.import_module(SERVICE_COMMANDS[command]).register(commands)
         return parser
-    from tandem.har.cli import register as register_har
-    from tandem.sim.cli import register as register_sim
+    _register_spine_commands(commands)
+    if command not in commands.choices:  # help, or a mistyped command: all of them
+        for module in SERVICE_COMMANDS.values():
+            importlib.import_module(module).register(commands)
+    return parser
 
+
+def _register_spine_commands(commands: argparse._SubParsersAction) -> None:
+    """The commands of the spine: running, launching, inspecting and benchmarking the cell."""
     router = commands.add_parser("router", help="run a Zenoh router for the cell")
     router.set_defaults(handler=_router)
 
@@ -493,11 +502,6 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         "--secrets", default=DEFAULT_SECRETS, help="with --secure: the host's secrets directory"
     )
     compose.set_defaults(handler=_compose)
-
-    register_graph(commands)
-    register_har(commands)
-    register_sim(commands)
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:

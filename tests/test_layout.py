@@ -6,10 +6,13 @@ from __future__ import annotations
 import ast
 import importlib
 import pkgutil
+import subprocess
+import sys
 from pathlib import Path
 
 import tandem
 from support.router import ROOT
+from tandem.cli import SERVICE_COMMANDS, build_parser
 from tandem.errors import TandemError
 
 SERVICE_PACKAGES = ("har", "planner", "controller", "sim", "human", "console")
@@ -77,10 +80,34 @@ def test_the_check_sees_imports_inside_functions_and_relative_ones(tmp_path: Pat
         "5: tandem.sim.scene",
         "6: tandem.human",
     ]
-    # the entry point imports the services' command lines, inside build_parser
-    assert {"tandem.har.cli", "tandem.planner.cli", "tandem.sim.cli", "tandem.human.demo"} <= {
-        module for _, module in imported_modules(ENTRY_POINT, "tandem")
+    # the entry point imports the services' command lines by name, inside build_parser
+    assert "tandem.human.demo" in {module for _, module in imported_modules(ENTRY_POINT, "tandem")}
+    assert set(SERVICE_COMMANDS.values()) == {
+        "tandem.har.cli",
+        "tandem.planner.cli",
+        "tandem.sim.cli",
     }
+
+
+def test_a_service_start_imports_no_other_command_line() -> None:
+    """``tandem run`` builds only the spine's parser: a service does not pay for HAR's
+    training (scikit-learn) when it starts."""
+    probe = (
+        "import sys\n"
+        "from tandem.cli import build_parser\n"
+        "build_parser('run').parse_args(['run', 'planner'])\n"
+        "print(sorted(m for m in ('tandem.har.cli', 'tandem.sim.cli', 'sklearn') if m in sys.modules))\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=60
+    )
+    assert result.stdout.split() == ["[]"]
+    listed = {
+        line.split()[0]
+        for line in build_parser(None).format_help().splitlines()[5:]
+        if line.startswith("    ")
+    }
+    assert {"run", "demo", "graph", "har", "sim"} <= listed
 
 
 def class_names(root: Path) -> dict[str, list[str]]:
