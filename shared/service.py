@@ -236,6 +236,9 @@ def run_service(service_type: type[Service], argv: Sequence[str] | None = None) 
         }
         try:
             service.run()
+        except (TandemError, OSError) as error:  # its setup could not have what it declares
+            log.error("%s: %s", service_type.name, error)
+            return CONFIGURATION_EXIT
         finally:
             for number, handler in previous.items():
                 signal.signal(number, handler)

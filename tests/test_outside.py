@@ -5,6 +5,7 @@ traceback; ``tandem up`` stops the cell on a service's configuration error."""
 from __future__ import annotations
 
 import io
+import socket
 import subprocess
 import tomllib
 from fnmatch import fnmatch
@@ -126,6 +127,31 @@ def test_a_configuration_error_stops_the_cell_without_restarts(tmp_path: Path, m
         "stopped: configuration error (exit code 2): "
         + supervisor.failure.removeprefix("human exited with a configuration error: ")
     )
+
+
+def test_a_service_that_cannot_have_its_port_names_it_to_the_launcher(
+    tmp_path: Path, monkeypatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    monkeypatch.setenv("TANDEM_CONNECT", endpoint)
+    monkeypatch.setenv("TANDEM_LISTEN", endpoint)
+    monkeypatch.setenv("TANDEM_PREFIX", "outsideport")
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        supervisor = Supervisor(
+            tandem_command("router"),
+            [("console", tandem_command("run", "console", "--port", str(port)))],
+            BusConfig.from_env(),
+            io.StringIO(),
+        )
+        assert supervisor.run(duration_s=60.0) == CONFIGURATION_EXIT
+    assert supervisor.failure.startswith(
+        f"console exited with a configuration error: console: cannot serve on "
+        f"http://127.0.0.1:{port}: "
+    ), supervisor.failure
 
 
 @pytest.mark.slow

@@ -100,7 +100,7 @@ class WebServer:
         self._thread.start()
         self._ready.wait(timeout_s)
         if self._failure is not None:
-            raise OSError(f"console: cannot serve on {self.address}: {self._failure}")
+            raise OSError(f"cannot serve on {self.address}: {self._failure}")
 
     def stop(self) -> None:
         if self._thread.is_alive():
