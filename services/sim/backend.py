@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -35,9 +35,18 @@ from .scene import Scene
 from .seats import Fastenings
 from .spatial import Transform
 
-__all__ = ["DEADMAN_S", "Backend"]
+__all__ = ["DEADMAN_S", "Backend", "CheckedCommand"]
 
 DEADMAN_S = 0.1
+
+
+class CheckedCommand(NamedTuple):
+    """A joint command a backend accepted (:meth:`Backend.check`), ready to apply."""
+
+    velocities: np.ndarray
+    """Velocity of every arm joint, in :data:`~.kinematics.ARM_JOINT_NAMES` order [rad/s]."""
+    grippers: dict[str, float]
+    """Closure set-point of each gripper the command names, in [0, 1]."""
 
 
 class Backend(ABC):
@@ -138,6 +147,14 @@ class Backend(ABC):
                 its URDF limit, a closure outside [0, 1]; the command is not applied and the
                 previous one stays in force.
         """
+        self.apply(self.check(command))
+
+    def check(self, command: JointCommand) -> CheckedCommand:
+        """The joint command as the backend would apply it, without applying it.
+
+        Raises:
+            JointCommandRejected: As :meth:`command` (the rejection is counted).
+        """
         velocities = np.zeros(len(ARM_JOINT_NAMES))
         for name, velocity in zip(command.names, command.velocities, strict=True):
             index = self._index.get(name)
@@ -160,7 +177,11 @@ class Backend(ABC):
                 )
             if not 0.0 <= closure <= 1.0:
                 raise self.reject(f"{gripper} closure {closure} is not in [0, 1]")
-        self.velocity_command = velocities
+        return CheckedCommand(velocities, dict(command.grippers))
+
+    def apply(self, command: CheckedCommand) -> None:
+        """Applies a command :meth:`check` accepted."""
+        self.velocity_command = command.velocities.copy()
         self.closure_setpoints.update(command.grippers)
         self.holding = False
         self._last_command_s = self.time_s

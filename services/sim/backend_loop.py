@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 from tandem.messages import HumanHand, JointCommand, JointState, WorldObjects
 
-from .backend import Backend
+from .backend import Backend, CheckedCommand
 from .errors import BackendError
 from .pacing import Pacer
 
@@ -105,6 +105,15 @@ class BackendLoop:
     def on_command(self, command: JointCommand, now: float) -> str | None:
         """Applies a joint command that came at monotonic time ``now`` [s]; returns why it
         was rejected (counted by the backend too), or None when it was applied."""
+        checked = self.check(command, now)
+        if isinstance(checked, str):
+            return checked
+        self.backend.apply(checked)
+        return None
+
+    def check(self, command: JointCommand, now: float) -> CheckedCommand | str:
+        """A joint command that came at monotonic time ``now`` [s], checked by the stamp rule
+        and the backend but not applied; or why it was rejected (counted by the backend)."""
         if not self.stamps.recent(command.stamp, now):
             reason = (
                 f"stamp: {command.stamp} s is not that of a joint state published in the last "
@@ -112,10 +121,9 @@ class BackendLoop:
             )
             return str(self.backend.reject(reason))
         try:
-            self.backend.command(command)
+            return self.backend.check(command)
         except BackendError as error:
             return str(error)
-        return None
 
     def on_hand(self, hand: HumanHand) -> str | None:
         """Puts the person's hand where ``hand`` says; returns why the message was refused

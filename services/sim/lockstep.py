@@ -5,11 +5,13 @@ output it consumes. Each is a participant known by the stamps of what it sends: 
 controller by its joint commands' (the joint state each was computed from), the simulated
 person by its hand poses'. A participant holds the clock at ``T`` while it is due: while
 ``T - stamp`` reaches its allowed lag. The controller's lag is its own period, learned from
-its stamps, so the backend steps on no state the controller has not answered; the person's is
-:data:`PERSON_LAG_S`. A participant the backend has not heard from for
-:data:`PARTICIPANT_TIMEOUT_S` of wall time no longer holds the clock (it is reported, and
-joins again when it speaks); ``awaited`` participants hold the clock at its start until they
-are first heard. Nothing here reads a clock: times are given.
+its stamps, plus the command delay (:mod:`.command_delay`): with no delay the backend steps
+on no state the controller has not answered, with one step of delay it takes the step while
+the controller answers the state before. The person's lag is :data:`PERSON_LAG_S`. A
+participant the backend has not heard from for :data:`PARTICIPANT_TIMEOUT_S` of wall time no
+longer holds the clock (it is reported, and joins again when it speaks); ``awaited``
+participants hold the clock at its start until they are first heard. Nothing here reads a
+clock: times are given.
 """
 
 from __future__ import annotations
@@ -56,9 +58,13 @@ class Lockstep:
     Args:
         step_s: The backend's step [s]: the least lag a participant is allowed.
         awaited: Participants the clock waits for before it starts.
+        command_delay_s: How long after its state a joint command acts [s, cell time]: the
+            clock runs that much further ahead of the controller's answers.
     """
 
-    def __init__(self, step_s: float, awaited: tuple[str, ...] = ()) -> None:
+    def __init__(
+        self, step_s: float, awaited: tuple[str, ...] = (), command_delay_s: float = 0.0
+    ) -> None:
         unknown = sorted(set(awaited) - set(PARTICIPANTS))
         if unknown:
             raise BackendError(
@@ -66,7 +72,10 @@ class Lockstep:
             )
         if not step_s > 0:
             raise BackendError(f"step must be positive, got {step_s}")
+        if not command_delay_s >= 0:
+            raise BackendError(f"command delay must be >= 0 s, got {command_delay_s}")
         self.step_s = step_s
+        self.command_delay_s = command_delay_s
         self.awaited = set(awaited)
         self._participants = {CONTROLLER: _Participant(None), PERSON: _Participant(PERSON_LAG_S)}
         self.holds = 0
@@ -104,17 +113,19 @@ class Lockstep:
                 continue
             lag = participant.lag_s
             if lag is None:
-                lag = max(self.step_s, participant.interval_s or self.step_s)
+                period = max(self.step_s, participant.interval_s or self.step_s)
+                lag = period + self.command_delay_s
             if time_s - participant.stamp >= lag - RESOLUTION_S:
                 self.holds += 1
                 return name
         return None
 
     def health(self) -> dict[str, str | float | bool | None]:
-        """The participants' newest stamps, whether they hold the clock, the holds and who
-        stopped holding it (in order)."""
+        """The command delay, the participants' newest stamps, whether they hold the clock, the
+        holds and who stopped holding it (in order)."""
         fields: dict[str, str | float | bool | None] = {
             "lockstep_holds": float(self.holds),
+            "lockstep_command_delay_s": self.command_delay_s,
             "lockstep_dropped": ",".join(self.dropped),
         }
         for name, participant in self._participants.items():

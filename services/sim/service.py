@@ -10,9 +10,11 @@ it can. The rule on command stamps is the loop's.
 
 With ``--sim-time`` the backend is the cell's clock: it steps ``--step`` at a time, publishes
 ``cell/clock`` (:data:`CLOCK_PERIOD_S`), and moves on only when the
-:class:`~.lockstep.Lockstep` allows it (the controller has answered the last state, the
-person has caught up), at most ``--speed`` times real time (default: as fast as the slowest
-service allows). The rule on command stamps then counts cell time.
+:class:`~.lockstep.Lockstep` allows it (the controller has answered the state
+``--command-delay`` steps back, the person has caught up), at most ``--speed`` times real time
+(default: as fast as the slowest service allows). A joint command then acts
+``--command-delay`` steps after the state it answers (:mod:`.command_delay`), and the rule on
+command stamps counts cell time.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from tandem.services import BACKENDS
 
 from .backend_loop import BackendLoop
 from .backends import create_backend
+from .command_delay import CommandDelay
 from .lockstep import CONTROLLER, PARTICIPANTS, PERSON, Lockstep
 from .pacing import Pacer
 from .scene import DEFAULT_SCENE
@@ -77,6 +80,7 @@ class SimService(Service):
         self._last_publish_wall = 0.0
         self.description: BackendDescription = loop.backend.describe()
         self._viewer: Viewer | None = None
+        self.delayed = CommandDelay(0.0 if lockstep is None else lockstep.command_delay_s)
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
@@ -102,6 +106,13 @@ class SimService(Service):
             help="with --sim-time: backend time per step [s] (default 0.004)",
         )
         parser.add_argument(
+            "--command-delay",
+            type=int,
+            default=1,
+            help="with --sim-time: a joint command acts this many steps after the state it "
+            "answers (default 1: the backend steps while the controller computes; 0: in turn)",
+        )
+        parser.add_argument(
             "--await",
             dest="awaited",
             default="",
@@ -114,7 +125,10 @@ class SimService(Service):
         backend = create_backend(arguments.backend, arguments.scene)
         if arguments.sim_time:
             awaited = tuple(name for name in arguments.awaited.split(",") if name)
-            lockstep = Lockstep(arguments.step, awaited)
+            if arguments.command_delay < 0:
+                raise ValueError(f"--command-delay {arguments.command_delay}: expected >= 0")
+            delay_s = arguments.command_delay * arguments.step
+            lockstep = Lockstep(arguments.step, awaited, command_delay_s=delay_s)
             loop = BackendLoop(backend, Pacer(None, step_s=arguments.step), time.monotonic())
             speed = None if arguments.fast else arguments.speed
             return cls(bus, loop, not arguments.headless, lockstep, speed, clock)
@@ -134,12 +148,18 @@ class SimService(Service):
         self.loop.start(time.monotonic())
 
     def on_command(self, command: JointCommand, key: str) -> None:
-        rejection = self.loop.on_command(command, self._loop_time())
-        if rejection is not None:
-            self.bus.counters.error(key, rejection)
-        elif self.lockstep is not None:
-            self.lockstep.heard(CONTROLLER, command.stamp, time.monotonic())
-            self._step_cell()
+        if self.lockstep is None:
+            rejection = self.loop.on_command(command, time.monotonic())
+            if rejection is not None:
+                self.bus.counters.error(key, rejection)
+            return
+        checked = self.loop.check(command, self.loop.backend.time_s)  # stamps in cell time
+        if isinstance(checked, str):
+            self.bus.counters.error(key, checked)
+            return
+        self.delayed.add(command.stamp, checked)
+        self.lockstep.heard(CONTROLLER, command.stamp, time.monotonic())
+        self._step_cell()
 
     def on_hand(self, action: HumanHand, key: str) -> None:
         rejection = self.loop.on_hand(action)
@@ -163,11 +183,6 @@ class SimService(Service):
             health |= self.lockstep.health()
         return health
 
-    def _loop_time(self) -> float:
-        """The time the loop's rule on command stamps counts: the cell's under
-        ``--sim-time``, else the wall clock."""
-        return self.loop.backend.time_s if self.lockstep is not None else time.monotonic()
-
     def _step_cell(self) -> None:
         """One step of a simulated cell, when the lockstep and the pace allow it; while the
         clock is held, the state and the clock go out again now and then. It sets when the
@@ -190,6 +205,9 @@ class SimService(Service):
                 self.tick_s = due - wall
                 return
         self.tick_s = 0.0
+        command = self.delayed.due(backend.time_s)
+        if command is not None:
+            backend.apply(command)
         turn = self.loop.turn(backend.time_s)
         due_clock = backend.time_s >= self._next_clock_s - RESOLUTION_S
         if due_clock:

@@ -26,6 +26,16 @@ def test_the_clock_waits_for_the_controller_to_answer_each_state() -> None:
     assert lockstep.waiting_for(0.01, 0.0) is None
 
 
+def test_with_a_command_delay_the_clock_steps_while_the_controller_answers() -> None:
+    lockstep = Lockstep(STEP, command_delay_s=STEP)
+    lockstep.heard(CONTROLLER, 0.0, 0.0)
+    assert lockstep.waiting_for(0.01, 0.0) is None  # the state of 0.01 is being answered
+    assert lockstep.waiting_for(0.02, 0.0) == CONTROLLER  # its command acts from 0.02
+    lockstep.heard(CONTROLLER, 0.01, 0.0)
+    assert lockstep.waiting_for(0.02, 0.0) is None
+    assert lockstep.health()["lockstep_command_delay_s"] == STEP
+
+
 def test_a_slower_controller_holds_the_clock_once_per_its_own_period() -> None:
     lockstep = Lockstep(STEP)
     lockstep.heard(CONTROLLER, 0.0, 0.0)
@@ -68,3 +78,5 @@ def test_bad_arguments_are_refused_by_name() -> None:
         Lockstep(STEP, awaited=("planner",))
     with pytest.raises(BackendError, match="step must be positive"):
         Lockstep(0.0)
+    with pytest.raises(BackendError, match="command delay must be >= 0 s"):
+        Lockstep(STEP, command_delay_s=-STEP)

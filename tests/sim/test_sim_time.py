@@ -16,12 +16,13 @@ STEP = 0.01
 
 
 @pytest.mark.slow
-def test_the_clock_steps_once_per_answer_of_the_controller_and_runs_on_without_it(
-    router,
-) -> None:
+@pytest.mark.parametrize("delay", [0, 1])
+def test_the_clock_runs_on_per_answer_of_the_controller_and_without_it(router, delay: int) -> None:
+    """Each answer lets the clock run to ``delay + 1`` steps past the state it answers, and
+    the command acts ``delay`` steps after that state."""
     arguments = ("--backend", "kinematic", "--sim-time", "--step", str(STEP))
     with (
-        running_sim(router, *arguments, "--await", "controller"),
+        running_sim(router, *arguments, "--await", "controller", "--command-delay", str(delay)),
         Bus("probe", router.config) as bus,
     ):
         ticks: list[float] = []
@@ -32,17 +33,24 @@ def test_the_clock_steps_once_per_answer_of_the_controller_and_runs_on_without_i
         time.sleep(0.5)
         assert set(ticks) == {0.0}  # held at its start until the controller is heard
         commands = bus.publisher(TOPICS.joint_command)
-        for _ in range(3):  # the probe answers three states as a controller would
-            last = states[-1]
-            commands.put(
-                JointCommand(
-                    stamp=last.stamp, names=last.names, velocities=(0.0,) * len(last.names)
-                )
-            )
-            assert wait_for(lambda: states[-1].stamp > last.stamp, 5.0)  # noqa: B023
+        answered = -1.0
+        for _ in range(3):  # the probe answers every new state, as a controller would
+            new = sorted({state.stamp: state for state in states if state.stamp > answered}.items())
+            for stamp, state in new:
+                speed = 0.5 if stamp == 0.0 else 0.0  # the first joint moves for one step
+                velocities = (speed,) + (0.0,) * (len(state.names) - 1)
+                commands.put(JointCommand(stamp=stamp, names=state.names, velocities=velocities))
+            answered = new[-1][0]
+            assert wait_for(lambda: states[-1].stamp > answered, 5.0)  # noqa: B023
             time.sleep(0.2)  # no more steps come without an answer
-            assert states[-1].stamp == pytest.approx(last.stamp + STEP)
-        assert ticks[-1] == pytest.approx(3 * STEP)
+            assert states[-1].stamp == pytest.approx(answered + (delay + 1) * STEP)
+        assert ticks[-1] == pytest.approx(answered + (delay + 1) * STEP)
+        moved = [
+            state.stamp
+            for state in states
+            if abs(state.positions[0] - states[0].positions[0]) > 1e-9
+        ]
+        assert moved[0] == pytest.approx((delay + 1) * STEP)  # it acted from delay * STEP on
         held_at = states[-1].stamp
         time.sleep(PARTICIPANT_TIMEOUT_S + 1.0)  # a silent controller stops holding it
         assert states[-1].stamp > held_at + 100 * STEP
