@@ -39,6 +39,8 @@ import zenoh
 from tandem.errors import TandemError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+CONSOLE_PORT_VARIABLE = "TANDEM_CONSOLE_PORT"
+"""The environment variable that sets the console's default port (0: any free one)."""
 DEFAULT_PREFIX = "tandem"
 ACL_SUBJECTS = ("usernames", "cert_common_names")
 _FILE_VARIABLES = (
@@ -260,7 +262,8 @@ def free_port() -> int:
 def loopback_cell(prefix: str, state_dir: Path) -> tuple[BusConfig, dict[str, str]]:
     """A cell of its own on a free loopback port, for ``tandem`` child processes: the
     configuration to join it, and the environment that puts a child (its router and its
-    services) there, keys under ``prefix``, state in ``state_dir``."""
+    services) there, keys under ``prefix``, state in ``state_dir``, its console on any free
+    port unless the environment names one."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     environment = dict(
         os.environ,
@@ -269,4 +272,5 @@ def loopback_cell(prefix: str, state_dir: Path) -> tuple[BusConfig, dict[str, st
         TANDEM_PREFIX=prefix,
         TANDEM_STATE_DIR=str(state_dir),
     )
+    environment.setdefault(CONSOLE_PORT_VARIABLE, "0")
     return BusConfig(connect=(endpoint,), listen=(), prefix=prefix), environment

@@ -8,8 +8,9 @@ from collections.abc import Iterator
 import pytest
 
 from support.router import Router, free_port
+from tandem.config import CONSOLE_PORT_VARIABLE
 
-os.environ.setdefault("TANDEM_CONSOLE_PORT", "0")  # every cell's console on a free port
+os.environ.setdefault(CONSOLE_PORT_VARIABLE, "0")  # every cell's console on a free port
 
 
 @pytest.fixture

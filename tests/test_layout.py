@@ -96,7 +96,8 @@ def test_a_service_start_imports_no_other_command_line() -> None:
         "import sys\n"
         "from tandem.cli import build_parser\n"
         "build_parser('run').parse_args(['run', 'planner'])\n"
-        "print(sorted(m for m in ('tandem.har.cli', 'tandem.sim.cli', 'sklearn') if m in sys.modules))\n"
+        "heavy = ('tandem.har.cli', 'tandem.sim.cli', 'sklearn')\n"
+        "print(sorted(name for name in heavy if name in sys.modules))\n"
     )
     result = subprocess.run(
         [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=60

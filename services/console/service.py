@@ -26,6 +26,7 @@ from pathlib import Path
 
 from tandem.bus import Bus, NoReply
 from tandem.clock import Clock
+from tandem.config import CONSOLE_PORT_VARIABLE
 from tandem.messages import (
     TOPICS,
     BackendDescription,
@@ -54,8 +55,6 @@ log = logging.getLogger("tandem.console")
 
 HOST_VARIABLE = "TANDEM_CONSOLE_HOST"
 """The environment variable that sets the default address (a container's: ``0.0.0.0``)."""
-PORT_VARIABLE = "TANDEM_CONSOLE_PORT"
-"""The environment variable that sets the default port (the tests' cells take any free one)."""
 QUERY_S = 1.0
 """How long a control waits for the planner's reply [s]."""
 STOP_PAUSE_S = 0.1
@@ -107,8 +106,8 @@ class ConsoleService(Service):
         parser.add_argument(
             "--port",
             type=int,
-            default=int(os.environ.get(PORT_VARIABLE, "8080")),
-            help=f"port (0: any free one; default ${PORT_VARIABLE} or 8080)",
+            default=int(os.environ.get(CONSOLE_PORT_VARIABLE, "8080")),
+            help=f"port (0: any free one; default ${CONSOLE_PORT_VARIABLE} or 8080)",
         )
         parser.add_argument(
             "--task", default=DEFAULT_TASK, help="the task whose graph is drawn (name or file)"

@@ -20,7 +20,7 @@ from support.console import chromium_or_skip
 from support.demo import run_demo
 from support.router import free_port, wait_for, wait_port
 from tandem.bus import Bus
-from tandem.config import BusConfig
+from tandem.config import CONSOLE_PORT_VARIABLE, BusConfig
 
 
 def cpu_seconds(pid: int) -> float:
@@ -33,7 +33,7 @@ def cpu_seconds(pid: int) -> float:
 def test_the_page_follows_a_demo_run_live(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     executable = chromium_or_skip()
     port = free_port()
-    monkeypatch.setenv("TANDEM_CONSOLE_PORT", str(port))  # the demo's cell's console
+    monkeypatch.setenv(CONSOLE_PORT_VARIABLE, str(port))  # the demo's cell's console
     screenshot = os.environ.get("TANDEM_CONSOLE_SCREENSHOT")
     seen: dict[str, Any] = {}
     done = threading.Event()
