@@ -13,6 +13,7 @@ robot follows the cheapest plan found at the start, ``tandem demo --fixed-order`
 from __future__ import annotations
 
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -40,6 +41,7 @@ __all__ = [
     "ORDERS",
     "ORDER_PREFERENCE",
     "RunPlan",
+    "aggregate",
     "format_report",
     "plan_run",
     "plot_makespans",
@@ -125,11 +127,11 @@ def run_benchmark(
         "tasks": list(tasks),
         "runs": runs,
         "wall_s": wall_s,
-        **_aggregate([run for run in runs if run["policy"] == "adaptive"]),
+        **aggregate([run for run in runs if run["policy"] == "adaptive"]),
     }
     fixed = [run for run in runs if run["policy"] == "fixed"]
     if fixed:
-        report["baseline"] = _aggregate(fixed)
+        report["baseline"] = aggregate(fixed)
         report["baseline_makespan_s_median"] = report["baseline"]["makespan_s_median"]
         report |= _paired(runs)
     if plot is not None:
@@ -228,18 +230,23 @@ def _part_done(bus: Bus) -> bool:
     return health.get("performed") == health.get("entries")
 
 
-def _aggregate(runs: list[dict[str, Any]]) -> dict[str, Any]:
-    """``completion_rate``, ``stalls``, ``makespan_s_median`` and its IQR, and the median
+def aggregate(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """``completion_rate``, ``stalls``, ``makespan_s_median`` and its IQR (over the completed
+    runs), ``makespan_s_median_all_runs`` (over every run, one not completed counting as
+    longer than any completed; None when half or more were not), and the median
     ``realtime_factor`` of ``runs``."""
     makespans = [run["makespan_s"] for run in runs if run["completed"]]
     factors = [run["realtime_factor"] for run in runs if run["realtime_factor"]]
     quartiles = np.percentile(makespans, [25, 75]).tolist() if makespans else [None, None]
+    every = sorted(makespans) + [math.inf] * (len(runs) - len(makespans))
+    median_all = statistics.median(every) if every else math.inf
     return {
         "runs_count": len(runs),
         "completion_rate": sum(run["completed"] for run in runs) / len(runs) if runs else 0.0,
         "stalls": sum(len(run["stalls"]) for run in runs),
         "makespan_s_median": statistics.median(makespans) if makespans else None,
         "makespan_s_iqr": quartiles,
+        "makespan_s_median_all_runs": median_all if math.isfinite(median_all) else None,
         "realtime_factor": statistics.median(factors) if factors else None,
         "null_episodes": sum(len(run["null_episodes_s"]) for run in runs),
         "ambiguous_episodes": sum(len(run["ambiguous_episodes_s"]) for run in runs),
@@ -321,7 +328,8 @@ def format_report(report: dict[str, Any]) -> str:
         lines.append(
             f"{name:<12} completed {block['completion_rate']:.0%} of {block['runs_count']}, "
             f"stalls {block['stalls']}, makespan median {_number(block['makespan_s_median'])} s "
-            f"(IQR {_number(low)}-{_number(high)}), "
+            f"(IQR {_number(low)}-{_number(high)}), over every run "
+            f"{_number(block['makespan_s_median_all_runs'])} s, "
             f"realtime factor {_number(block['realtime_factor'])}"
         )
     if "paired_runs" in report:

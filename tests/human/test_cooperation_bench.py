@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from tandem.human.bench import ORDERS, plan_run, run_benchmark
+from tandem.human.bench import ORDERS, aggregate, plan_run, run_benchmark
 from tandem.human.errors import HumanError
 
 PERSONS = range(1000, 1020)
@@ -26,6 +26,23 @@ def test_unknown_tasks_and_training_persons_are_refused() -> None:
         plan_run(1000, "dance")
     with pytest.raises(HumanError, match="12 is in HAR's training set"):
         run_benchmark(range(12, 13), ("screwing",))
+
+
+def test_a_run_not_completed_counts_as_longer_than_any_completed_in_the_median_of_all() -> None:
+    def run(makespan: float | None) -> dict:
+        return {
+            "completed": makespan is not None,
+            "makespan_s": makespan,
+            "realtime_factor": 4.0,
+            "stalls": [],
+            "null_episodes_s": [],
+            "ambiguous_episodes_s": [],
+        }
+
+    three = aggregate([run(30.0), run(None), run(10.0)])
+    assert three["makespan_s_median"] == 20.0  # the completed ones
+    assert three["makespan_s_median_all_runs"] == 30.0  # 10, 30, unfinished
+    assert aggregate([run(10.0), run(None), run(None)])["makespan_s_median_all_runs"] is None
 
 
 @pytest.mark.slow
