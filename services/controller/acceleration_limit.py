@@ -75,3 +75,12 @@ class AccelerationLimit:
         """``velocity`` [rad/s], or as near it as one step from ``previous`` allows."""
         reach = self.limit * dt
         return np.minimum(np.maximum(velocity, previous - reach), previous + reach)
+
+    def ratios(self, velocity: np.ndarray, previous: np.ndarray, dt: float) -> np.ndarray:
+        """Each joint's acceleration from ``previous`` to ``velocity`` [rad/s] over ``dt``
+        [s], as a share of the limit that applies to it: the stop limit for a stopping joint
+        slowing towards zero, the limit otherwise (1: at the limit)."""
+        slowing = (np.abs(velocity) <= np.abs(previous)) & (velocity * previous >= 0)
+        stopping = slowing & (self.stopping if self.stopping is not None else False)
+        limit = np.where(stopping, self.stop_limit, self.limit)
+        return np.abs(velocity - previous) / dt / limit

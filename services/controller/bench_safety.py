@@ -431,11 +431,7 @@ class _Checks:
             self.judge.rows(control.model, PERIOD_S)  # the model is at this step's configuration
             tally.ssm_violations += self.judge.violations(commanded)
             tally.min_separation_m = min(tally.min_separation_m, float(self.judge.distances.min()))
-        limits = control.controller.acceleration
-        slowing = (np.abs(commanded) <= np.abs(before)) & (commanded * before >= 0)
-        stopping = slowing & (limits.stopping if limits.stopping is not None else False)
-        limit = np.where(stopping, limits.stop_limit, limits.limit)
-        ratios = np.abs(commanded - before) / PERIOD_S / limit
+        ratios = control.controller.acceleration.ratios(commanded, before, PERIOD_S)
         joint = int(np.argmax(ratios))
         if ratios[joint] > tally.max_joint_acc_ratio:
             tally.max_joint_acc_ratio = float(ratios[joint])

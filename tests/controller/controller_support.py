@@ -68,14 +68,8 @@ class Loop:
         self.max_speed_ratio = max(
             self.max_speed_ratio, float(np.max(np.abs(velocity) / self.model.velocity_limit))
         )
-        acceleration = np.abs(velocity - self.velocity) / self.interval_s
-        limits = self.controller.acceleration
-        slowing = (np.abs(velocity) <= np.abs(self.velocity)) & (velocity * self.velocity >= 0)
-        stopping = slowing & (limits.stopping if limits.stopping is not None else False)
-        limit = np.where(stopping, limits.stop_limit, limits.limit)
-        self.max_acceleration_ratio = max(
-            self.max_acceleration_ratio, float(np.max(acceleration / limit))
-        )
+        ratios = self.controller.acceleration.ratios(velocity, self.velocity, self.interval_s)
+        self.max_acceleration_ratio = max(self.max_acceleration_ratio, float(np.max(ratios)))
         self.velocity = velocity
         self.backend.command(output.command)
         self.reports += output.reports

@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tandem.controller import (
+    AccelerationLimit,
     ControlTaskError,
     JointLimitTask,
     ManipulabilityTask,
@@ -22,6 +23,17 @@ from tandem.controller import (
 )
 
 MODEL = RobotModel()
+
+
+def test_a_stopping_joint_is_judged_by_the_stop_limit_only_while_it_slows() -> None:
+    limits = AccelerationLimit(4.0, stop_limit=15.0)
+    previous = np.array([1.0, 1.0, 1.0])
+    velocity = np.array([0.96, 0.85, 1.04])  # 4, 15 and 4 rad/s^2 over 10 ms
+    assert np.allclose(limits.ratios(velocity, previous, 0.01), [1.0, 3.75, 1.0])
+    limits.stopping = np.array([True, True, True])
+    assert np.allclose(limits.ratios(velocity, previous, 0.01), [4 / 15, 1.0, 1.0])
+    lower, upper = limits.bounds(np.full(3, -2.0), np.full(3, 2.0), previous, 0.01)
+    assert np.allclose(lower, 0.85) and np.allclose(upper, 1.04)  # slows at 15, speeds up at 4
 
 
 def configuration(seed: int) -> np.ndarray:
