@@ -30,6 +30,10 @@ M = TypeVar("M", bound=Message)
 
 log = logging.getLogger("tandem.bus")
 
+RETRY_MAX_S = 0.2
+"""A client retries a router that does not answer yet at least this often [s]: one started
+with its cell joins within this of the router's start, before the services have started."""
+
 
 class BusError(TandemError, RuntimeError):
     """The bus could not be opened or used."""
@@ -345,5 +349,5 @@ def _open(config: BusConfig, mode: str, connect_timeout_s: float) -> zenoh.Sessi
                 raise BusError(f"cannot open a {mode} session on {endpoints}: {error}") from error
             log.info("no router on %s yet; retrying", endpoints)
             time.sleep(delay)
-            delay = min(delay * 2, 1.0)
+            delay = min(delay * 2, RETRY_MAX_S)
             zenoh_config = config.zenoh_config(mode)

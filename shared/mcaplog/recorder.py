@@ -170,6 +170,7 @@ def record(
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
+    print(f"joining the cell at {', '.join(config.connect)}", file=sys.stderr, flush=True)
     bus = Bus("record", config)
     try:
         recorder = McapRecorder(bus, path, patterns, foxglove)

@@ -124,6 +124,8 @@ def recorded_demo(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Recorded
         stderr=errors.open("w"),
         text=True,
     )
+    # its meshes loaded, it joins the cell's router within RETRY_MAX_S of the router's start
+    assert wait_for(lambda: "joining the cell" in errors.read_text(), 60.0), errors.read_text()
     cell_log = (directory / "cell.log").open("w")
     cell = subprocess.Popen(
         tandem_command("up", "--backend", "kinematic", "--headless", "--fresh"),
