@@ -124,7 +124,7 @@ def _run_pink(scenario: str) -> dict:
         configuration.update(q)
         problem = pink.build_ik(configuration, tasks, DT)
         result = qpsolvers.solve_problem(problem, solver="daqp")
-        if not result.found:
+        if not result.found or result.x is None:
             failures += 1
             return np.zeros(model.size)
         return result.x / DT

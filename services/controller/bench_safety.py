@@ -429,7 +429,7 @@ class _Checks:
             handing = control.controller.separation.handing
             self.judge.see(self.tracker.pose(hand.message), now - hand.arrived, handing)
             self.judge.rows(control.model, PERIOD_S)  # the model is at this step's configuration
-            tally.ssm_violations += self.judge.violations(commanded)
+            tally.ssm_violations += self.judge.violations(commanded) > 0
             tally.min_separation_m = min(tally.min_separation_m, float(self.judge.distances.min()))
         ratios = control.controller.acceleration.ratios(commanded, before, PERIOD_S)
         joint = int(np.argmax(ratios))

@@ -94,10 +94,12 @@ class Cascade:
         limits."""
         if not dt > 0:
             raise ControllerError(f"cascade: dt {dt} must be > 0")
+        levels = [_level_rows(level, model, dt) for level in hierarchy.partition]
         lower, upper = hierarchy.joint_limits.velocity_bounds(model, dt)
         if hierarchy.acceleration is not None and previous is not None:
-            lower, upper = hierarchy.acceleration.bounds(lower, upper, previous, dt)
-        levels = [_level_rows(level, model, dt) for level in hierarchy.partition]
+            lower, upper = hierarchy.acceleration.bounds(
+                lower, upper, previous, dt, hierarchy.braking()
+            )
         if self.hierarchical is not None:
             x = self._solve_at_once(self.hierarchical, levels, lower, upper)
             if x is not None:  # onto the bounds exactly (DAQP meets them to about 1e-6)

@@ -184,7 +184,7 @@ class DualArmController:
 
     def halt(self, reason: str) -> None:
         """A protective stop while ``reason`` is not empty: every step brakes towards zero
-        at the acceleration limits."""
+        at the stop deceleration."""
         self.halted = reason
 
     def stopped(self) -> None:
@@ -195,7 +195,7 @@ class DualArmController:
         """Joint velocities [rad/s] at configuration ``q`` [rad] for a step of ``dt`` [s]."""
         self.model.update(q)
         if self.halted:
-            velocity = self.acceleration.towards(np.zeros(self.model.size), self.velocity, dt)
+            velocity = self.acceleration.brake(self.velocity, dt)
             result = CascadeResult(velocity, 0, None, "halted")
         else:
             if self.separation.person is not None:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 
+import numpy as np
+
 from .acceleration_limit import AccelerationLimit
 from .errors import ControlTaskError
 from .joint_limit_task import JointLimitTask
@@ -54,6 +56,16 @@ class Hierarchy:
         """Every task of the levels, in priority order."""
         for level in self.levels:
             yield from level
+
+    def braking(self) -> np.ndarray | None:
+        """The joints any task asks to brake at the stop deceleration, as of the tasks' last
+        rows (:meth:`ControlTask.braking`); None: none."""
+        joints: np.ndarray | None = None
+        for task in self.tasks():
+            asked = task.braking()
+            if asked is not None:
+                joints = asked if joints is None else joints | asked
+        return joints
 
     def describe(self) -> str:
         """One line per level, highest first: the task names."""

@@ -27,7 +27,9 @@ class SeparationTask(ControlTask):
     approaching at the distance, and may still move away or along the person. Zero velocity
     always satisfies the rows, so the level below can never be made infeasible by them. A row
     is active where its bound is below the largest speed the velocity limits allow, so the
-    bound is continuous and no velocity jumps when a row switches on.
+    bound is continuous and no velocity jumps when a row switches on. While a row of an arm is
+    active, the arm's joints may slow towards zero at the stop deceleration (:meth:`braking`):
+    a protective stop, which the stopping time ``T_s`` assumes.
 
     Without a person (:meth:`see` with None) the task has no rows. A sphere's Jacobian is
     computed only for the rows it could bind: where the allowed speed is below a bound on the
@@ -64,6 +66,11 @@ class SeparationTask(ControlTask):
         self.nearest: float | None = None  # the smallest ``distances - minimum`` [m]
         self.jacobian = np.zeros((0, 0))  # the rows of the last step: rate of each distance
         self._handing = np.zeros(2 * len(self.spheres), dtype=bool)  # rows of handing arms
+        arm_joints = np.zeros((len(self.spheres), model.size), dtype=bool)
+        for index, sphere in enumerate(self.spheres):
+            arm_joints[index, model.arm_indices(sphere.arm)] = True
+        self._row_joints = np.tile(arm_joints, (2, 1))  # each row's arm's joints
+        self._braking: np.ndarray | None = None
 
     def see(
         self, person: PersonPose | None, pose_age: float = 0.0, handing: Collection[str] = ()
@@ -92,6 +99,7 @@ class SeparationTask(ControlTask):
         if person is None:
             self.distances, self.minimum, self.nearest = np.zeros(0), np.zeros(0), None
             self.jacobian, self.computed = np.zeros((0, model.size)), np.zeros(0, dtype=int)
+            self._braking = None
             return inactive_rows(model.size)
         limits = self.limits
         points = model.frame_positions(self.frames)
@@ -132,6 +140,7 @@ class SeparationTask(ControlTask):
         count = len(self.frames)
         computed = np.flatnonzero(allowed < self.speed_bound)
         self.computed = computed
+        self._braking = None
         if not computed.size:
             self.jacobian = np.zeros((0, model.size))
             return inactive_rows(model.size)
@@ -141,8 +150,15 @@ class SeparationTask(ControlTask):
         self.jacobian = rows
         max_rate = np.abs(rows) @ model.velocity_limit
         bound = allowed[computed]
-        activation = ((bound < max_rate) & (max_rate > 1e-9)).astype(float)
-        return TaskRows(rows, -bound, np.full(computed.size, np.inf), activation)
+        active = (bound < max_rate) & (max_rate > 1e-9)
+        if active.any():
+            self._braking = self._row_joints[computed[active]].any(axis=0)
+        return TaskRows(rows, -bound, np.full(computed.size, np.inf), active.astype(float))
+
+    def braking(self) -> np.ndarray | None:
+        """The joints of the arms with an active row in the last :meth:`rows` (None: no
+        row active)."""
+        return self._braking
 
     def error(self, model: RobotModel) -> np.ndarray:
         """Per sphere and part: how far the separation is below the protective distance of

@@ -50,6 +50,11 @@ class ControlTask(ABC):
     def error(self, model: RobotModel) -> np.ndarray:
         """The task error at ``model``'s configuration (0 when the task is satisfied)."""
 
+    def braking(self) -> np.ndarray | None:
+        """Joints (a bool per joint) that this task, as of its last :meth:`rows`, asks to
+        slow towards zero at the stop deceleration: a protective stop (None: none)."""
+        return None
+
 
 class EqualityTask(ControlTask):
     """Drives its error to zero: ``J qdot = gain * error`` (saturated), activation 1."""

@@ -12,7 +12,9 @@ import pytest
 from plant_support import PERIOD_S, ScriptedPlant, hand_at
 
 from tandem.controller import (
+    ACCELERATION_LIMIT,
     DEFAULT_SEPARATION,
+    STOP_ACCELERATION_LIMIT,
     ControlTaskError,
     PersonTracker,
     RobotModel,
@@ -27,6 +29,8 @@ from tandem.messages import RobotCommand
 TARGET = np.array([0.80, -0.13, 0.005])  # right/plate_centre
 IN_THE_WAY = TARGET + np.array([0.13, 0.0, 0.0])  # a palm just beyond the gripper's target
 AWAY = np.array([1.45, -0.13, 0.0])
+SMOOTH = ACCELERATION_LIMIT
+DEFAULT_SEPARATION_STOP = STOP_ACCELERATION_LIMIT
 
 
 class Watch:
@@ -152,10 +156,16 @@ def test_a_stale_pose_is_a_protective_stop_until_a_fresh_one() -> None:
     moving = np.abs(plant.controller.velocity).max()
     assert moving > 0.1
     plant.show_hand(None)  # the tracker stops: the pose goes stale
-    plant.run_for(0.3)
+    velocities = [plant.controller.velocity.copy()]
+    for _ in range(round(0.3 / PERIOD_S)):
+        plant.step()
+        velocities.append(plant.controller.velocity.copy())
+    # braking as a stop: faster than the smooth limit, within the stop deceleration
+    deceleration = np.abs(np.diff(velocities, axis=0)).max() / PERIOD_S
+    assert SMOOTH < deceleration <= DEFAULT_SEPARATION_STOP * (1 + 1e-9)
     stopped = plant.q.copy()
     plant.run_for(0.5)
-    assert np.array_equal(plant.q, stopped)  # it braked at the acceleration limits to rest
+    assert np.array_equal(plant.q, stopped)  # it braked to rest
     assert np.all(plant.controller.velocity == 0.0)
     assert plant.controller.halted.startswith("protective stop: the person's pose is")
     assert plant.control.stats.protective_stops > 0
@@ -201,3 +211,70 @@ def test_without_measured_speed_the_standards_speed_holds_always() -> None:
         task.rows(model, PERIOD_S)
         expected = speed * (limits.reaction_time + limits.stopping_time) + limits.distance_terms
         np.testing.assert_allclose(task.minimum, expected)
+
+
+def test_only_the_arm_the_separation_limits_may_brake_as_a_stop() -> None:
+    model = RobotModel()
+    model.update(model.home())
+    task = SeparationTask(model)
+    task.rows(model, PERIOD_S)
+    assert task.braking() is None  # no person
+    gripper = model.frame_pose("right_gripper").translation
+    tracker = PersonTracker()
+    tracker.pose(hand_at(gripper + np.array([0.2, 0.0, 0.0]), stamp=1.0))
+    task.see(tracker.pose(hand_at(gripper + np.array([0.2, 0.0, 0.0]), stamp=1.02)))
+    task.rows(model, PERIOD_S)
+    braking = task.braking()
+    assert braking is not None
+    assert np.flatnonzero(braking).tolist() == model.arm_indices("right").tolist()
+    task.see(tracker.pose(hand_at(AWAY + np.array([2.0, 0.0, 0.0]), stamp=1.04)))
+    task.rows(model, PERIOD_S)
+    assert task.braking() is None  # far from both arms
+
+
+def sudden_hand(stop_limit: float) -> tuple[int, float]:
+    """A hand at rest that, once the right gripper moves fast towards its target, comes at
+    it at 1.5 m/s from one pose to the next (up to 15 cm from it); with the controller's
+    stop deceleration set to ``stop_limit`` [rad/s^2]: the steps the approach was over the
+    protective distance's allowance, and the right arm's largest deceleration [rad/s^2]."""
+    plant = ScriptedPlant()
+    plant.controller.acceleration.stop_limit = stop_limit
+    plant.show_hand(hand_at(AWAY))
+    watch = Watch(plant)
+    palm = AWAY.copy()
+    over: list[int] = []
+    velocities: list[np.ndarray] = []
+    started: list[float] = []
+
+    def sense(plant: ScriptedPlant) -> None:
+        nonlocal palm
+        before = watch.violations
+        watch(plant)
+        over.append(watch.violations > before)
+        velocities.append(plant.controller.velocity.copy())
+        if not started and watch.speed and watch.speed[-1] > 0.15:
+            started.append(plant.now)
+        if started:
+            offset = plant.gripper("right").translation - palm
+            palm = palm + offset / np.linalg.norm(offset) * min(
+                1.5 * PERIOD_S, max(np.linalg.norm(offset) - 0.15, 0.0)
+            )
+        plant.show_hand(hand_at(palm, stamp=plant.now))
+
+    plant.sense = sense
+    plant.run(position("p"), limit_s=2.0)
+    assert started, "the gripper never moved fast"
+    right = plant.model.arm_indices("right")
+    steps = np.diff(np.array(velocities)[:, right], axis=0) / PERIOD_S
+    slowing = np.abs(np.array(velocities)[1:, right]) < np.abs(np.array(velocities)[:-1, right])
+    return sum(over), float(np.max(np.abs(steps) * slowing))
+
+
+def test_a_hand_that_comes_suddenly_makes_the_arm_brake_as_a_stop() -> None:
+    braking, deceleration = sudden_hand(DEFAULT_SEPARATION_STOP)
+    smooth, smooth_deceleration = sudden_hand(SMOOTH)
+    # braking at the smooth limit, the arm is over the allowance of the person's new speed
+    # for some steps; braking as a stop, for none (a pose every step, as this plant sends)
+    assert braking == 0 < smooth
+    assert SMOOTH * 1.5 < deceleration <= DEFAULT_SEPARATION_STOP * (1 + 1e-6)
+    assert smooth_deceleration <= SMOOTH * (1 + 1e-6)

@@ -36,6 +36,18 @@ def test_a_stopping_joint_is_judged_by_the_stop_limit_only_while_it_slows() -> N
     assert np.allclose(lower, 0.85) and np.allclose(upper, 1.04)  # slows at 15, speeds up at 4
 
 
+def test_joints_a_task_brakes_slow_at_the_stop_limit_for_that_step_only() -> None:
+    limits = AccelerationLimit(4.0, stop_limit=15.0)
+    previous = np.array([1.0, 1.0])
+    wide = np.full(2, -2.0), np.full(2, 2.0)
+    lower, upper = limits.bounds(*wide, previous, 0.01, braking=np.array([True, False]))
+    assert np.allclose(lower, [0.85, 0.96]) and np.allclose(upper, 1.04)
+    assert np.allclose(limits.ratios(np.array([0.85, 0.96]), previous, 0.01), [1.0, 1.0])
+    lower, _ = limits.bounds(*wide, previous, 0.01)  # the next step asks for no braking
+    assert np.allclose(lower, 0.96)
+    assert np.allclose(limits.ratios(np.array([0.85, 0.96]), previous, 0.01), [3.75, 1.0])
+
+
 def configuration(seed: int) -> np.ndarray:
     return MODEL.home() + np.random.default_rng(seed).normal(scale=0.3, size=MODEL.size)
 
