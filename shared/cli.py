@@ -213,6 +213,7 @@ SERVICE_BENCHMARKS = {
     "planner": ("tandem.planner.bench", "load, plan and update times vs graph size"),
     "controller": ("tandem.controller.bench", "step time, convergence, failures vs pink"),
     "safety": ("tandem.controller.bench_safety", "the controller's tasks beside a scripted person"),
+    "loop": ("tandem.controller.bench_loop", "the live loop's period while commands arrive"),
     "har": ("tandem.har.bench", "cost per sample and event metrics, held-out persons"),
     "gravity": ("tandem.har.gravity_lag", "lag of the HAR gravity estimate on simulated persons"),
     "sim": ("tandem.sim.bench", "real-time factor of the MuJoCo work cell"),

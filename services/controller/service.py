@@ -62,6 +62,9 @@ REACH_READY_WAIT_S = 30.0
 """How long the control thread waits, before its first step, for the reach worker to come up
 (under ``--sim-time`` the cell's time would run on meanwhile, and the first commands' checks
 with it) [s]."""
+PERIOD_WINDOW = 1000
+"""The control periods the health's ``period_us_median`` and ``period_us_p99`` are over (the
+latest: 2 s at 500 Hz)."""
 
 
 class ControllerService(Service):
@@ -97,6 +100,7 @@ class ControllerService(Service):
         self.loop: ControlLoop | None = None
         self.overruns = 0
         self._step_us: list[float] = []
+        self._period_us: list[float] = []  # wall time from one step's start to the next's
         self._rate_hz = 0.0
 
     @classmethod
@@ -165,6 +169,7 @@ class ControllerService(Service):
 
     def health(self) -> Health:
         steps = sorted(self._step_us[-500:])
+        periods = sorted(self._period_us[-PERIOD_WINDOW:])
         loop = self.loop
         stats = loop.stats if loop is not None else ControlStats()
         stale = loop.stale if loop is not None else True
@@ -174,6 +179,8 @@ class ControllerService(Service):
             "backend": loop.cell.backend if loop is not None else None,
             "rate_hz": round(self._rate_hz, 1),
             "step_us_median": steps[len(steps) // 2] if steps else None,
+            "period_us_median": periods[len(periods) // 2] if periods else None,
+            "period_us_p99": periods[int(0.99 * (len(periods) - 1))] if periods else None,
             "stale": stale,
             "stale_reason": (loop.stale_reason if loop is not None else NO_JOINT_STATE)
             if stale
@@ -236,6 +243,7 @@ class ControllerService(Service):
             return
         next_wake = clock.now() - self.period_s  # the first step at once
         window_start, window_steps = clock.now(), 0
+        previous_start: float | None = None
         while not self._halt.is_set():
             next_wake += self.period_s
             if clock.timeout(next_wake) != 0.0:
@@ -246,10 +254,14 @@ class ControllerService(Service):
                     self.overruns += 1
                 next_wake = clock.now()
             started = time.perf_counter()
+            if previous_start is not None:
+                self._period_us.append((started - previous_start) * 1e6)
+            previous_start = started
             self._publish(self._step(loop))
             self._step_us.append((time.perf_counter() - started) * 1e6)
-            if len(self._step_us) > 2000:
-                del self._step_us[:1000]
+            for kept in (self._step_us, self._period_us):
+                if len(kept) > 2 * PERIOD_WINDOW:
+                    del kept[:PERIOD_WINDOW]
             window_steps += 1
             now = clock.now()
             if now - window_start >= 1.0:
