@@ -62,7 +62,12 @@ from .reach_worker import (
 )
 from .relative_pose_task import RelativePoseTask
 from .robot_spheres import ROBOT_SPHERES, RobotSphere, SphereTravel
-from .separation import DEFAULT_SEPARATION, SeparationLimits, protective_distance
+from .separation import (
+    DEFAULT_SEPARATION,
+    SeparationLimits,
+    power_force_limited_speed,
+    protective_distance,
+)
 from .separation_task import SeparationTask
 from .solver import QPProblem, QPSolution, QPSolver
 from .table_task import TableTask
@@ -159,6 +164,7 @@ __all__ = [
     "offer_point",
     "palm_position",
     "pose_error",
+    "power_force_limited_speed",
     "protective_distance",
     "run_checks",
     "saturate",

@@ -7,7 +7,12 @@ from typing import NamedTuple
 
 from .errors import ControlTaskError
 
-__all__ = ["DEFAULT_SEPARATION", "SeparationLimits", "protective_distance"]
+__all__ = [
+    "DEFAULT_SEPARATION",
+    "SeparationLimits",
+    "power_force_limited_speed",
+    "protective_distance",
+]
 
 
 class SeparationLimits(NamedTuple):
@@ -40,6 +45,11 @@ class SeparationLimits(NamedTuple):
         handover_speed: Cap on the speed towards the person's hand and forearm of the hand of
             an arm in a handover [m/s]: a handover ends in contact, so near the person it is
             power and force limited (ISO/TS 15066 clause 5.5.5) instead of stopped.
+        contact_speed: Power and force limiting for the whole robot, an option [m/s]: when
+            > 0, every sphere may approach the person at up to this speed whatever the
+            distance, so that the robot meets a person in its way at no more than it instead
+            of stopping short (:func:`power_force_limited_speed` gives it for a body region);
+            0, the default: separation monitoring alone.
 
     Raises:
         ControlTaskError: On a negative, infinite or NaN parameter, or a zero speed.
@@ -54,6 +64,7 @@ class SeparationLimits(NamedTuple):
     sensing_uncertainty: float = 0.02
     robot_uncertainty: float = 0.01
     handover_speed: float = 0.1
+    contact_speed: float = 0.0
 
     def check(self) -> SeparationLimits:
         """These limits, if usable; raises ControlTaskError naming the first that is not."""
@@ -89,3 +100,29 @@ def protective_distance(
         + robot_speed * (reaction + limits.stopping_time / 2.0)
         + limits.distance_terms
     )
+
+
+def power_force_limited_speed(
+    max_force: float, stiffness: float, human_mass: float, robot_mass: float
+) -> float:
+    """The highest speed [m/s] at which a transient contact with a body region of effective
+    ``stiffness`` [N/m] and ``human_mass`` [kg] stays under ``max_force`` [N], the robot's
+    moving parts having effective ``robot_mass`` [kg]: the contact model of ISO/TS 15066
+    annex A, the kinetic energy of the relative motion taken up by the region as a spring,
+    ``mu v^2 / 2 = F^2 / (2 k)``, so ``v = F / sqrt(mu k)`` with ``mu`` the reduced mass.
+    Take the force, stiffness and mass of the region at risk from the standard's tables.
+
+    Raises:
+        ControlTaskError: On a value that is not finite and > 0.
+    """
+    values = {
+        "max_force": max_force,
+        "stiffness": stiffness,
+        "human_mass": human_mass,
+        "robot_mass": robot_mass,
+    }
+    for name, value in values.items():
+        if not (math.isfinite(value) and value > 0.0):
+            raise ControlTaskError(f"power and force limiting: {name} {value} must be > 0")
+    reduced_mass = 1.0 / (1.0 / human_mass + 1.0 / robot_mass)
+    return max_force / math.sqrt(reduced_mass * stiffness)

@@ -137,6 +137,8 @@ class SeparationTask(ControlTask):
         )
         if self.handing:
             allowed = np.where(self._handing, np.maximum(allowed, limits.handover_speed), allowed)
+        if limits.contact_speed > 0.0:
+            np.maximum(allowed, limits.contact_speed, out=allowed)
         count = len(self.frames)
         computed = np.flatnonzero(allowed < self.speed_bound)
         self.computed = computed
@@ -176,12 +178,15 @@ class SeparationTask(ControlTask):
     def violations(self, velocity: np.ndarray) -> int:
         """Rows of the last :meth:`rows` whose separation is below the protective distance
         while the sphere moves towards the person at joint velocity ``velocity`` [rad/s]
-        (the hand of an arm in a handover, power and force limited, excepted; a row that could
-        not bind cannot be below it)."""
+        (the hand of an arm in a handover, power and force limited, excepted, and with a
+        ``contact_speed`` any row approaching no faster; a row that could not bind cannot be
+        below it)."""
         if not self.computed.size:
             return 0
         towards = np.maximum(-(self.jacobian @ velocity), 0.0)
         rows = self.computed
         distance = self.minimum[rows] + towards * (self.reaction + self.limits.stopping_time / 2.0)
         below = (towards > 1e-6) & (self.distances[rows] < distance - 1e-9) & ~self._handing[rows]
+        if self.limits.contact_speed > 0.0:
+            below &= towards > self.limits.contact_speed + 1e-9
         return int(np.count_nonzero(below))

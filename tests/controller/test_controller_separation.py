@@ -21,6 +21,7 @@ from tandem.controller import (
     SeparationLimits,
     SeparationTask,
     palm_position,
+    power_force_limited_speed,
     protective_distance,
     se3_from_pose,
 )
@@ -278,3 +279,27 @@ def test_a_hand_that_comes_suddenly_makes_the_arm_brake_as_a_stop() -> None:
     assert braking == 0 < smooth
     assert SMOOTH * 1.5 < deceleration <= DEFAULT_SEPARATION_STOP * (1 + 1e-6)
     assert smooth_deceleration <= SMOOTH * (1 + 1e-6)
+
+
+def test_with_power_and_force_limiting_the_robot_meets_the_hand_slowly() -> None:
+    plant = ScriptedPlant()
+    contact = 0.05  # [m/s]
+    plant.controller.separation.limits = DEFAULT_SEPARATION._replace(contact_speed=contact)
+    plant.show_hand(hand_at(IN_THE_WAY))
+    watch = Watch(plant)
+    plant.run(position("p"), limit_s=6.0)
+    inside = [a for a, s in zip(watch.approach, watch.separations, strict=True) if s < 0.0]
+    assert inside and max(inside) <= contact + 1e-6  # inside the distance: no faster
+    assert max(inside) > 0.5 * contact  # but on it goes, towards the hand
+    # nearer than separation monitoring alone lets it come (the test above: ~0)
+    assert min(watch.separations[1:]) < -0.02
+    assert watch.violations == 0  # judged with its own limits: it kept to the contact speed
+
+
+def test_the_power_and_force_limited_speed_is_the_energy_the_region_takes() -> None:
+    # 140 N on a region of 75 N/mm and 0.6 kg, from 2 kg of robot: mu = 0.4615 kg
+    speed = power_force_limited_speed(140.0, 75_000.0, 0.6, 2.0)
+    reduced = 1 / (1 / 0.6 + 1 / 2.0)
+    assert 0.5 * reduced * speed**2 == pytest.approx(140.0**2 / (2 * 75_000.0))
+    with pytest.raises(ControlTaskError, match="stiffness"):
+        power_force_limited_speed(140.0, 0.0, 0.6, 2.0)
