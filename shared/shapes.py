@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from functools import cache
 
 import numpy as np
 
 from .messages import Geom
 
-__all__ = ["lowest_point", "rotation_matrix"]
+__all__ = ["lowest_point", "reach", "rotation_matrix"]
 
 
 def rotation_matrix(quaternion: Sequence[float]) -> np.ndarray:
@@ -31,7 +32,7 @@ def lowest_point(geom: Geom, rotation: np.ndarray, position: np.ndarray) -> np.n
     """The world position [m] of the lowest point (least z) of ``geom`` on a body at
     ``rotation`` (3 x 3) and ``position`` [m]: a box's lowest corner, a capsule's lowest
     point, a cylinder's lowest rim point (its bottom centre when it stands upright)."""
-    frame = rotation @ rotation_matrix(geom.orientation)
+    frame = rotation @ _orientation(geom.orientation)
     centre = position + rotation @ np.asarray(geom.position, dtype=float)
     if geom.type == "box":
         downwards = -np.where(frame[2] > 0.0, 1.0, -1.0) * np.asarray(geom.size)
@@ -45,3 +46,20 @@ def lowest_point(geom: Geom, rotation: np.ndarray, position: np.ndarray) -> np.n
     across = down - (down @ axis) * axis  # downwards within the end's plane
     norm = float(np.linalg.norm(across))
     return end if norm < 1e-12 else end + radius * across / norm
+
+
+def reach(geom: Geom) -> float:
+    """How far from its body frame's origin ``geom`` reaches at most [m]."""
+    centre = math.sqrt(sum(value * value for value in geom.position))
+    if geom.type == "box":
+        return centre + math.sqrt(sum(value * value for value in geom.size))
+    radius, half_length = geom.size
+    return centre + half_length + radius
+
+
+@cache
+def _orientation(quaternion: tuple[float, float, float, float]) -> np.ndarray:
+    """:func:`rotation_matrix` of a geom's orientation, computed once (read-only)."""
+    matrix = rotation_matrix(quaternion)
+    matrix.flags.writeable = False
+    return matrix

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tandem.messages import Geom
-from tandem.shapes import lowest_point, rotation_matrix
+from tandem.shapes import lowest_point, reach, rotation_matrix
 
 
 def random_rotation(rng: np.random.Generator) -> np.ndarray:
@@ -56,3 +56,14 @@ def test_an_upright_cylinder_and_a_turned_box_reach_down_by_their_sizes() -> Non
     box = Geom(type="box", size=(0.1, 0.2, 0.3), position=(0.0, 0.0, 0.0))
     turned = rotation_matrix((np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0))  # x by 90 deg
     assert lowest_point(box, turned, np.zeros(3))[2] == pytest.approx(-0.2)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_shape_reaches_no_further_from_its_body_origin_than_its_reach(seed: int) -> None:
+    rng = np.random.default_rng(100 + seed)
+    kind = ("box", "capsule", "cylinder")[seed % 3]
+    size = tuple(rng.uniform(0.005, 0.1, 3 if kind == "box" else 2).tolist())
+    position = tuple(rng.normal(scale=0.1, size=3).tolist())
+    geom = Geom(type=kind, size=size, position=position, orientation=tuple(rng.normal(size=4)))
+    points = np.asarray(position) + surface(geom) @ rotation_matrix(geom.orientation).T
+    assert np.linalg.norm(points, axis=1).max() <= reach(geom) + 1e-12

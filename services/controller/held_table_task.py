@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from tandem.messages import Geom
-from tandem.shapes import lowest_point
+from tandem.shapes import lowest_point, reach
 
 from .errors import ControlTaskError
 from .model import RobotModel
@@ -26,7 +26,8 @@ class HeldTableTask(InequalityTask):
     carried rigidly by the gripper frame (``v_z + w_x r_y - w_y r_x``, ``r`` from the frame's
     origin to the point). An object held with both hands has the rows of each gripper. The
     objects and where they are come from :meth:`hold`, every step; an object the description
-    gives no shapes for has no rows.
+    gives no shapes for has no rows, nor has one whose origin is higher above the band than
+    its shapes reach (nothing is computed for it).
 
     Args:
         geoms: Object name -> its shapes in its body frame (the backend's description).
@@ -52,6 +53,7 @@ class HeldTableTask(InequalityTask):
             )
         self.name = "table:held"
         self.geoms = dict(geoms)
+        self.reach = {name: max(map(reach, shapes), default=0.0) for name, shapes in geoms.items()}
         self.threshold = table_height + clearance
         self.held: dict[str, tuple[str, pin.SE3]] = {}
 
@@ -60,10 +62,12 @@ class HeldTableTask(InequalityTask):
         self.held = dict(held)
 
     def _points(self, model: RobotModel) -> list[tuple[str, np.ndarray]]:
-        """(holding frame, lowest point [m]) of every shape of every held object."""
+        """(holding frame, lowest point [m]) of every shape of every held object that could be
+        inside the band."""
         return [
             (frame, lowest_point(geom, pose.rotation, pose.translation))
             for frame, (name, pose) in self.held.items()
+            if pose.translation[2] - self.reach.get(name, 0.0) - self.threshold < self.band
             for geom in self.geoms.get(name, ())
         ]
 
