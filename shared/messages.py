@@ -15,7 +15,6 @@ from tandem.schema import SCHEMA_VERSION, Bounds, MaxItems, Message, MessageErro
 
 __all__ = [
     "FINAL_STATUSES",
-    "GEOM_SIZES",
     "SCHEMA_VERSION",
     "TOPICS",
     "BackendDescription",
@@ -23,7 +22,6 @@ __all__ = [
     "ClockTick",
     "FeedbackStatus",
     "FinalStatus",
-    "Geom",
     "Gesture",
     "GripperState",
     "HandoverDirection",
@@ -408,32 +406,6 @@ class Seat(Message, frozen=True):
     depth: Annotated[float, Bounds(0.0, 1.0)] = 0.0
 
 
-GEOM_SIZES = {"box": 3, "capsule": 2, "cylinder": 2}
-"""How many sizes each geom type has."""
-
-
-class Geom(Message, frozen=True):
-    """A collision shape of an object, in the object's body frame.
-
-    Attributes:
-        type: ``box``, ``capsule`` or ``cylinder``.
-        size: Box half extents (3), or capsule and cylinder (radius, half length of the
-            cylindrical part along the geom's z) [m].
-        position: Centre in the body frame [m].
-        orientation: (qw, qx, qy, qz) in the body frame.
-    """
-
-    type: Literal["box", "capsule", "cylinder"]
-    size: Annotated[tuple[float, ...], Bounds(0.0, 100.0), MaxItems(3)]
-    position: Vector3
-    orientation: Quaternion = (1.0, 0.0, 0.0, 0.0)
-
-    def invariant(self) -> tuple[str, str] | None:
-        if len(self.size) != GEOM_SIZES[self.type]:
-            return "size", f"a {self.type} has {GEOM_SIZES[self.type]} sizes, not {len(self.size)}"
-        return None
-
-
 class BackendDescription(Message, frozen=True):
     """What a robot backend offers, answered on ``backend/describe``.
 
@@ -450,8 +422,6 @@ class BackendDescription(Message, frozen=True):
         grasp_points: Object name -> the points a gripper grasps it at (x, y, z) [m], in the
             object's body frame (the frame of its pose on ``world/objects``); an object without
             any cannot be grasped.
-        geoms: Object name -> its collision shapes, in its body frame (what the controller
-            keeps above the table while a gripper holds it).
     """
 
     backend: str
@@ -463,7 +433,6 @@ class BackendDescription(Message, frozen=True):
     table_height: float
     seats: tuple[Seat, ...] = ()
     grasp_points: dict[str, tuple[Vector3, ...]] = field(default_factory=dict)
-    geoms: dict[str, Annotated[tuple[Geom, ...], MaxItems(16)]] = field(default_factory=dict)
 
 
 class HumanHand(Message, frozen=True):

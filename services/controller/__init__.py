@@ -26,7 +26,6 @@ from .errors import (
     RobotCommandRejected,
 )
 from .handover import DEFAULT_HANDOVER_LIMITS, Follower, HandoverLimits, offer_point, palm_position
-from .held_table_task import HeldTableTask
 from .hierarchical_solver import HierarchicalProblem, HierarchicalSolver
 from .hierarchy import Hierarchy
 from .joint_limit_task import JointLimitTask
@@ -119,7 +118,6 @@ __all__ = [
     "FrameKinematics",
     "Grasp",
     "HandoverLimits",
-    "HeldTableTask",
     "HierarchicalProblem",
     "HierarchicalSolver",
     "Hierarchy",

@@ -40,6 +40,7 @@ Per scenario and overall:
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -49,7 +50,6 @@ import numpy as np
 from tandem.baxter import ARMS, GRIPPER_FRAMES
 from tandem.messages import FINAL_STATUSES, HumanHand, RobotCommand, WorldObjects
 from tandem.planner import AgentKind, Planner, find_task, load_task
-from tandem.shapes import lowest_point
 from tandem.sim import create_backend
 from tandem.sim.backend import Backend
 from tandem.sim.scene import SceneObject
@@ -475,8 +475,18 @@ class _Checks:
 
 
 def _lowest(item: SceneObject, pose: Transform) -> float:
-    """Lowest world z of ``item``'s geoms at ``pose`` [m]."""
-    return min(lowest_point(geom, pose.rotation, pose.position)[2] for geom in item.geoms)
+    """Lowest world z of ``item``'s geoms at ``pose`` [m] (cylinders as capsules)."""
+    lowest = np.inf
+    for geom in item.geoms:
+        frame = pose.compose(Transform.from_pose((*geom.position, *geom.orientation)))
+        if geom.type == "box":
+            for signs in itertools.product((-1.0, 1.0), repeat=3):
+                lowest = min(lowest, float(frame.apply(np.array(signs) * np.array(geom.size))[2]))
+        else:
+            radius, half = geom.size[0], geom.size[1]
+            for end in (-half, half):
+                lowest = min(lowest, float(frame.apply(np.array([0.0, 0.0, end]))[2]) - radius)
+    return lowest
 
 
 def run_benchmark(

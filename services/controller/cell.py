@@ -43,7 +43,7 @@ class Grasp(NamedTuple):
 
 
 class Cell:
-    """Named poses, objects, grasp points, shapes and the table of a backend description.
+    """Named poses, objects, grasp points and the table of a backend description.
 
     Args:
         description: The backend's ``describe`` answer.
@@ -62,7 +62,6 @@ class Cell:
             if points
         }
         self.joints = {limits.name: limits for limits in description.joints}
-        self.geoms = dict(description.geoms)
         self.named_poses: dict[str, pin.SE3] = {}
         for name, pose in description.named_poses.items():
             self.named_poses[name] = se3_from_pose(pose, f"named pose {name!r}")

@@ -2,19 +2,16 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from tandem.baxter import ARMS, GRIPPER_FRAMES
-from tandem.messages import Geom
 
 from .acceleration_limit import ACCELERATION_LIMIT, STOP_ACCELERATION_LIMIT, AccelerationLimit
 from .arm_clearance_task import ArmClearanceTask
 from .cascade import Cascade, CascadeResult
-from .held_table_task import HeldTableTask
 from .hierarchy import Hierarchy
 from .joint_limit_task import JointLimitTask
 from .link_table_task import LinkTableTask
@@ -75,9 +72,8 @@ class DualArmController:
     Levels, highest first: joint limits (velocity bounds, with the velocity limits and the
     acceleration limits around the last commanded velocity); speed
     and separation monitoring against the person's hand and forearm (inequalities, while a
-    person is tracked); table clearance of both gripper frames, of every link's sphere and of
-    the objects the grippers hold, the two arms apart, and manipulability of both gripper
-    frames (inequalities); the relative
+    person is tracked); table clearance of both gripper frames and of every link's sphere, the
+    two arms apart, and manipulability of both gripper frames (inequalities); the relative
     pose of the grippers while an object is held with both; the gripper poses of the arms
     that have a target; the posture of every joint.
 
@@ -90,8 +86,6 @@ class DualArmController:
         transition_s: Time a pose or relative-pose task takes to ramp in or out when
             :meth:`track`, :meth:`release` or :meth:`hold_object` switch it (0: at once)
             [s]; see :mod:`tandem.controller.transition`.
-        object_geoms: Object name -> its shapes in its body frame (the backend's
-            description), for :attr:`held_table`.
     """
 
     def __init__(
@@ -102,7 +96,6 @@ class DualArmController:
         gains: DualArmGains = DEFAULT_GAINS,
         separation: SeparationLimits = DEFAULT_SEPARATION,
         transition_s: float = TRANSITION_S,
-        object_geoms: Mapping[str, tuple[Geom, ...]] | None = None,
     ) -> None:
         self.model = model
         self.gains = gains
@@ -126,8 +119,6 @@ class DualArmController:
                 max_linear_speed=gains.max_linear_speed,
                 max_angular_speed=gains.max_angular_speed,
             )
-        self.held_table = HeldTableTask(object_geoms or {}, table_height)
-        self.safety.append(self.held_table)
         self.safety.append(
             LinkTableTask(
                 model, ROBOT_SPHERES, GRIPPER_FRAMES.values(), table_height, gains.table_clearance

@@ -35,23 +35,15 @@ machine, still brakes and accelerates at its limits per second, not per step.
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Generic, NamedTuple, TypeVar
 
 import numpy as np
 
-from tandem.baxter import GRIPPER_FRAMES
-from tandem.messages import (
-    HumanHand,
-    JointCommand,
-    JointState,
-    ObjectPose,
-    RobotCommand,
-    WorldObjects,
-)
+from tandem.messages import HumanHand, JointCommand, JointState, RobotCommand, WorldObjects
 
-from .cell import Cell, se3_from_pose
+from .cell import Cell
 from .commander import Commander, Report, Snapshot
 from .dual_arm import DualArmController
 from .errors import CellError
@@ -196,9 +188,7 @@ class ControlLoop:
             raise CellError(f"the backend does not offer joints {missing}")
         self.cell = cell
         self.period_s = period_s
-        self.controller = DualArmController(
-            self.model, solver, cell.table_height, object_geoms=cell.geoms
-        )
+        self.controller = DualArmController(self.model, solver, cell.table_height)
         self.reach = reach if reach is not None else InlineReach()
         self.commander = Commander(self.controller, cell, self.reach)
         self.require_person = require_person
@@ -281,7 +271,6 @@ class ControlLoop:
         poses = {pose.name: pose for pose in objects.objects} if objects is not None else {}
         snapshot = Snapshot(q, state.grippers, poses, now, hand)
         reports += self.commander.step(snapshot, commands)
-        self._watch_held(poses)
         self._watch_person(hand, hand_age)
         result = self.controller.step(q, self._step_time(now))
         if result.failed_level is not None:
@@ -302,19 +291,6 @@ class ControlLoop:
         if last is None:
             return self.period_s
         return min(max(now - last, self.period_s), LATEST_STEP_PERIODS * self.period_s)
-
-    def _watch_held(self, poses: Mapping[str, ObjectPose]) -> None:
-        """What each gripper holds, where the object list says it is, for the held objects'
-        table clearance (an object missing from the list has no rows)."""
-        self.controller.held_table.hold(
-            {
-                GRIPPER_FRAMES[arm]: (name, se3_from_pose((*pose.position, *pose.orientation)))
-                for arm, name in self.commander.held.items()
-                if name is not None
-                for pose in (poses.get(name),)
-                if pose is not None
-            }
-        )
 
     def _watch_person(self, hand: HumanHand | None, age: float | None) -> None:
         """Speed and separation monitoring for this step: the person's fresh pose, or a

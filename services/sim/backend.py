@@ -293,8 +293,8 @@ class Backend(ABC):
         return None if seat is None else seat.on
 
     def describe(self) -> BackendDescription:
-        """Joints and limits, grippers, frames, objects, named poses, the table height, the
-        seats, the grasp points and the movable objects' shapes."""
+        """Joints and limits, grippers, frames, objects, named poses, the table height and
+        the seats."""
         home = self.kinematics.gripper_poses(self.scene.home)
         named = {f"{gripper.split('_')[0]}/home": pose.to_pose() for gripper, pose in home.items()}
         return BackendDescription(
@@ -309,7 +309,6 @@ class Backend(ABC):
             grasp_points={
                 item.name: item.grasp_points for item in self.scene.objects if item.grasp_points
             },
-            geoms={item.name: item.geoms for item in self.scene.objects if not item.static},
         )
 
     def gripper_poses(self) -> dict[str, Transform]:

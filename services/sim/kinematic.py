@@ -16,7 +16,6 @@ import math
 import numpy as np
 
 from tandem.baxter import GRIPPERS
-from tandem.shapes import lowest_point
 
 from .backend import Backend
 from .fingers import FingerTouch, between_fingers
@@ -148,7 +147,7 @@ class KinematicBackend(Backend):
         """Lowers ``name`` onto what is under its origin: the table top or a static box."""
         pose = self._objects[name]
         item = self._items[name]
-        bottom = min(lowest_point(geom, pose.rotation, pose.position)[2] for geom in item.geoms)
+        bottom = min(_lowest(geom, pose) for geom in item.geoms)
         support = self._support(float(pose.position[0]), float(pose.position[1]))
         if bottom > support:
             self._objects[name] = Transform(
@@ -164,6 +163,20 @@ class KinematicBackend(Backend):
 
     def _holder_frames(self) -> dict[str, Transform]:
         return {**self.gripper_poses(), HUMAN: self.hand.palm}
+
+
+def _lowest(geom: Geom, pose: Transform) -> float:
+    """World z of the lowest point of ``geom`` on an object at ``pose`` [m]."""
+    frame = pose.compose(Transform.from_pose((*geom.position, *geom.orientation)))
+    row = frame.rotation[2]
+    if geom.type == "box":
+        return float(frame.position[2] - np.abs(row) @ np.asarray(geom.size))
+    radius, half_length = geom.size
+    vertical = abs(float(row[2]))
+    if geom.type == "capsule":
+        return float(frame.position[2]) - half_length * vertical - radius
+    side = radius * math.sqrt(max(0.0, 1.0 - vertical * vertical))
+    return float(frame.position[2]) - half_length * vertical - side
 
 
 def _box_top(geom: Geom, item: SceneObject, x: float, y: float) -> float:

@@ -13,12 +13,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 
 from tandem.baxter import ARM_JOINTS, ARMS
-from tandem.messages import GEOM_SIZES, Geom, HumanHand, Pose, Seat
+from tandem.messages import HumanHand, Pose, Seat
 from tandem.yamlerrors import yaml_error_line
 
 from .errors import BackendError
@@ -43,10 +43,30 @@ HAND_DEFAULTS = {"palm_offset": 0.08, "hand_radius": 0.045, "forearm_radius": 0.
 FOREARM_LENGTH_M = 0.26
 """Wrist to elbow [m] when the scene gives no elbow: the elbow is this far behind the wrist."""
 Vector3 = tuple[float, float, float]
+GeomType = Literal["box", "capsule", "cylinder"]
+_GEOM_SIZES = {"box": 3, "capsule": 2, "cylinder": 2}
 
 
 class SceneError(BackendError):
     """A scene file is unusable; the message names the file and the key."""
+
+
+@dataclass(frozen=True, slots=True)
+class Geom:
+    """A collision and visual shape of an object, in the object's body frame.
+
+    Attributes:
+        type: ``box``, ``capsule`` or ``cylinder``.
+        size: Box half extents (3), or capsule and cylinder (radius, half length of the
+            cylindrical part along the geom's z) [m].
+        position: Centre in the body frame [m].
+        orientation: (qw, qx, qy, qz) in the body frame.
+    """
+
+    type: GeomType
+    size: tuple[float, ...]
+    position: Vector3
+    orientation: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -344,11 +364,11 @@ class _SceneReader:
     def geom(self, value: Any, key: str) -> Geom:
         fields = self.mapping(value, key, ("type", "size", "pos"), ("quat",))
         kind = fields["type"]
-        if kind not in GEOM_SIZES:
-            raise self.error(f"{key}.type", f"expected one of {', '.join(GEOM_SIZES)}")
+        if kind not in _GEOM_SIZES:
+            raise self.error(f"{key}.type", f"expected one of {', '.join(_GEOM_SIZES)}")
         return Geom(
             type=kind,
-            size=self.vector(fields["size"], f"{key}.size", GEOM_SIZES[kind], positive=True),
+            size=self.vector(fields["size"], f"{key}.size", _GEOM_SIZES[kind], positive=True),
             position=self.vector(fields["pos"], f"{key}.pos", 3),
             orientation=self.quaternion(fields.get("quat", [1, 0, 0, 0]), f"{key}.quat"),
         )
