@@ -198,20 +198,20 @@ class Recogniser:
 
     def _advance_mounted(self, times: np.ndarray, features: np.ndarray) -> list[Detection]:
         """:meth:`_advance` of features (N, 6) turned into the models' frame by the mounting
-        estimate, which takes their gravity in first, as far as its next estimate at a time
-        (the same result however the stream is cut); when the estimate changes, the
-        history is turned anew."""
+        estimate, as far as its next estimate at a time. The rows up to an estimate are
+        turned by the one before it, and the history is turned anew once it changes, so the
+        result is the same however the stream is cut."""
         if self._mount is None:
             return self._advance(times, features)
         detections = []
         while len(features):
             count = min(len(features), self._mount.due)
             before = self._mount.rotation
-            if self._mount.push(features[:count, :3]) and len(self._history):
+            turned = (features[:count].reshape(-1, 3) @ before.T).reshape(-1, 6)
+            detections.extend(self._advance(times[:count], turned))
+            if self._mount.push(features[:count, :3]):
                 change = self._mount.rotation @ before.T
                 self._history = (self._history.reshape(-1, 3) @ change.T).reshape(-1, 6)
-            turned = (features[:count].reshape(-1, 3) @ self._mount.rotation.T).reshape(-1, 6)
-            detections.extend(self._advance(times[:count], turned))
             times, features = times[count:], features[count:]
         return detections
 
