@@ -176,6 +176,7 @@ class Actor:
         self._core: tuple[float, float] | None = None
         self._acting = False
         self._next_sway = start + self._exponential(self.person.idling.shift_s)
+        self._steady_until = start  # no weight shift nor look begins before this [s]
         self._next_look = start + self._exponential(self.person.idling.look_s)
 
     # --- what the caller asks ---------------------------------------------------------------
@@ -356,6 +357,11 @@ class Actor:
         turned = self.view.seats[seat].object if seat in self.view.seats else None
         tool = primitive.tool
         if tool is not None and primitive.tip is not None and self.held == tool:
+            # a tool is set on its work from a body at rest: a weight shift or a look under
+            # way ends first, and none begins until the strokes are over (see _strokes; at
+            # most a minute, should they never begin)
+            self._steady_until = self.now + 60.0
+            yield Wait(max(self.now, self.sway.end_time))
             tip = self._in_wrist(self.view.tool_point(tool, primitive.tip))
             over = self._seated(seat, turned) - self.shoulder
             over += np.array([OVER_WORK[0], OVER_WORK[1] * self.body.side, OVER_WORK[2]])
@@ -470,6 +476,7 @@ class Actor:
         time = self.hand.move(np.array([*palm, roll]), half, begin)
         self.pivots.append(_Pivot(pivot_from, time, point, axis, roll))
         self._core = (start, time)
+        self._steady_until = time
         yield Wait(time)
 
     def _driven(self, name: str) -> bool:
@@ -526,8 +533,11 @@ class Actor:
         yield from self._move(self.rest, 0.03, roll=0.0)
 
     def _body_idle(self) -> None:
-        """Weight shifts and turns to look at the robot, any time (the shoulder moves)."""
+        """Weight shifts and turns to look at the robot, any time (the shoulder moves) but
+        while a tool is set on its work and turned."""
         idling = self.person.idling
+        if self.now < self._steady_until:
+            return
         if self.now >= self._next_sway:
             shift = np.array([0.3, 1.0, 0.1]) * self.rng.normal(0.0, idling.shift_m, 3)
             self.sway.move(shift, float(self.rng.uniform(0.8, 1.6)), self.now)
