@@ -248,7 +248,7 @@ def test_queries_with_garbage_are_answered(cell, service: str) -> None:
 
 
 def test_bad_model_file_is_a_clear_error(tmp_path: Path) -> None:
-    from tandem.har.defaults import DEFAULT_MODELS
+    from tandem.har.modelfile import DEFAULT_MODELS
 
     with np.load(DEFAULT_MODELS) as shipped:
         arrays = {name: shipped[name] for name in shipped.files if name != "mean_1"}

@@ -111,6 +111,25 @@ def test_a_service_start_imports_no_other_command_line() -> None:
     assert {"run", "demo", "graph", "har", "sim"} <= listed
 
 
+def test_the_har_service_loads_only_what_recognition_needs() -> None:
+    """Importing the HAR service loads neither training (scikit-learn), filter design
+    (scipy.signal), scipy's rotations nor the person model: the package imports names on
+    first use and a model file carries its designed filter. Every public name resolves."""
+    probe = (
+        "import sys\n"
+        "import tandem.har.service\n"
+        "heavy = ('sklearn', 'scipy.signal', 'scipy.spatial', 'tandem.human',"
+        " 'tandem.har.training')\n"
+        "print(sorted(name for name in heavy if name in sys.modules))\n"
+        "import tandem.har as har\n"
+        "print(all(getattr(har, name) is not None for name in har.__all__))\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=60
+    )
+    assert result.stdout.split() == ["[]", "True"]
+
+
 def class_names(root: Path) -> dict[str, list[str]]:
     """Every class defined in the modules below ``root`` (nested ones too) -> where."""
     found: dict[str, list[str]] = {}

@@ -34,9 +34,8 @@ from tandem.human.streams import Stream, record_stream, truth_path, write_truth
 from tandem.recordings import Recording, write_native
 
 from .dataset import load_dataset
-from .defaults import DEFAULT_MODELS
 from .model import ModelSet
-from .modelfile import load_models
+from .modelfile import DEFAULT_MODELS, load_models
 from .recogniser import Recogniser
 from .stacking import DecisionConfig, train_with_decision
 from .streams import evaluate_streams

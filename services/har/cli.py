@@ -316,7 +316,7 @@ def _generate(arguments: argparse.Namespace) -> int:
 
 
 def _evaluate_stream(arguments: argparse.Namespace) -> int:
-    from .defaults import DEFAULT_MODELS
+    from .modelfile import DEFAULT_MODELS
     from .mounting import DEFAULT_MOUNTING
     from .streams import evaluate_streams
 

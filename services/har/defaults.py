@@ -8,8 +8,6 @@ primitives in the offline stand-in cell (:mod:`tandem.human.generation`); person
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from tandem.human.generation import cut_gestures, record_session
 from tandem.human.population import TRAINING_IDS
 from tandem.recordings import Recording
@@ -21,7 +19,6 @@ from .training import TrainingConfig, train
 __all__ = [
     "ASSEMBLY_CONFIG",
     "CONTEXT_S",
-    "DEFAULT_MODELS",
     "IDLE_S",
     "NEGATIVE_PERSONS",
     "TRAINING_PERSONS",
@@ -30,9 +27,6 @@ __all__ = [
     "train_assembly_models",
     "training_recordings",
 ]
-
-DEFAULT_MODELS = Path(__file__).parent / "models" / "assembly.npz"
-"""Where the shipped models are."""
 
 TRAINING_PERSONS = range(0, 60)
 """Persons of the training recordings (within the person model's training ids)."""

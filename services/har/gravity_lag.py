@@ -28,8 +28,7 @@ from tandem.human.generation import Session, SessionKind, record_session
 from tandem.human.imu import GRAVITY
 from tandem.human.population import HELD_OUT_START, Spread
 
-from .defaults import DEFAULT_MODELS
-from .modelfile import load_models
+from .modelfile import DEFAULT_MODELS, load_models
 from .preprocess import FilterSpec, GravitySplitter, as_right_wrist, gravity_filter
 from .resample import StreamResampler
 

@@ -11,7 +11,7 @@ import numpy as np
 from .bank import PARTS, WindowBank
 from .decision import DecisionLayer
 from .errors import HarError
-from .preprocess import FEATURES, Calibration, FilterSpec
+from .preprocess import FEATURES, Calibration, FilterSpec, GravityFilter, design_gravity_filter
 
 __all__ = ["LAYERS", "GestureModel", "ModelSet"]
 
@@ -151,6 +151,9 @@ class ModelSet:
             align with the model's gravity (a sensor mounted otherwise); its inputs are the
             turned distances (:meth:`~tandem.har.bank.WindowBank.turned_part_distances_at`)
             and the cues.
+        filter_design: ``filter`` designed at ``rate_hz`` (None: designed here, with
+            :func:`~tandem.har.preprocess.design_gravity_filter`; a model file carries it,
+            so that recognising needs no filter design).
     """
 
     models: tuple[GestureModel, ...]
@@ -160,6 +163,7 @@ class ModelSet:
     calibration: Calibration | None = None
     decision: DecisionLayer | None = None
     turned_decision: DecisionLayer | None = None
+    filter_design: GravityFilter | None = None
 
     def __post_init__(self) -> None:
         if not self.models:
@@ -197,6 +201,12 @@ class ModelSet:
                     f"{expected} ({len(self.models)} models x {scales} scales x {len(PARTS)})"
                 )
         object.__setattr__(self, "models", tuple(self.models))
+        try:
+            design = self.filter_design or design_gravity_filter(self.rate_hz, self.filter)
+            design.check()
+        except ValueError as error:
+            raise HarError(str(error)) from None
+        object.__setattr__(self, "filter_design", design)
 
     @property
     def labels(self) -> tuple[str, ...]:

@@ -2,7 +2,7 @@
 
 It holds ``header``, a JSON document (UTF-8 bytes)::
 
-    {"format": "tandem-har-models", "version": 5, "rate_hz": 32.0,
+    {"format": "tandem-har-models", "version": 6, "rate_hz": 32.0,
      "filter": {"pass_hz": ..., "stop_hz": ..., "ripple_db": ..., "attenuation_db": ...},
      "calibration": null or {"seconds": ..., "canonical": [x, y, z]},
      "decision": null or {"labels": [...], "cue_names": [...],
@@ -15,10 +15,13 @@ It holds ``header``, a JSON document (UTF-8 bytes)::
 and, for the i-th model, ``mean_i`` (T, 6) and ``covariance_i`` (T, 6, 6), float64; with a
 decision layer, ``decision_centre`` (F,), ``decision_scale`` (F,), ``decision_coefficients``
 (labels, F) and ``decision_intercepts`` (labels,), float64, and likewise ``turned_decision_*``
-for a turned layer. Version 2 added ``calibration``, version 3 ``decision``, version 4 the
-layers' ``cue_names`` (the cues changed: none depends on how the sensor sits) and
-``turned_decision``, version 5 ``repeated`` (a version 4 file is read with ``repeated`` false);
-older files are refused with their version. ``cue_names`` must be the
+for a turned layer; ``filter_a`` (n, n), ``filter_b`` (n,), ``filter_c`` (n,) and ``filter_d``
+(1,), float64: the gravity filter as designed for ``filter`` at ``rate_hz``
+(:class:`~tandem.har.preprocess.GravityFilter`). Version 2 added ``calibration``, version 3
+``decision``, version 4 the layers' ``cue_names`` (the cues changed: none depends on how the
+sensor sits) and ``turned_decision``, version 5 ``repeated`` (a version 4 file is read with
+``repeated`` false), version 6 the ``filter_*`` arrays (an older file's filter is designed
+when it is read); older files are refused with their version. ``cue_names`` must be the
 cues this Tandem computes (:data:`~tandem.har.cues.CUES`), in order: a layer trained on
 other cues (the nine before the jerk cues) is refused by them.
 """
@@ -38,10 +41,12 @@ from .cues import CUES, CueSpec
 from .decision import DecisionLayer
 from .errors import HarError, ModelFileError
 from .model import LAYERS, GestureModel, ModelSet
-from .preprocess import Calibration, FilterSpec
+from .preprocess import Calibration, FilterSpec, GravityFilter
 
 __all__ = [
     "DECISION_ARRAYS",
+    "DEFAULT_MODELS",
+    "FILTER_ARRAYS",
     "FORMAT",
     "READABLE_VERSIONS",
     "VERSION",
@@ -49,10 +54,16 @@ __all__ = [
     "save_models",
 ]
 
+DEFAULT_MODELS = Path(__file__).parent / "models" / "assembly.npz"
+"""Where the shipped models are (:mod:`~tandem.har.defaults` says how they are trained)."""
+
 FORMAT = "tandem-har-models"
-VERSION = 5
-READABLE_VERSIONS = (4, 5)
-"""Versions this Tandem reads (4: before ``repeated``)."""
+VERSION = 6
+READABLE_VERSIONS = (4, 5, 6)
+"""Versions this Tandem reads (4: before ``repeated``; 4 and 5: before ``filter_*``)."""
+
+FILTER_ARRAYS = ("a", "b", "c", "d")
+"""The arrays of the gravity filter's design, each stored as ``filter_<name>``."""
 
 DECISION_ARRAYS = ("centre", "scale", "coefficients", "intercepts")
 """The arrays of a decision layer, each stored as ``<layer>_<name>``, the layer named as its
@@ -90,6 +101,10 @@ def save_models(path: str | Path, models: ModelSet) -> None:
     arrays: dict[str, Any] = {  # Any: numpy's stub takes ** keys for its own options
         "header": np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
     }
+    design = models.filter_design
+    assert design is not None  # a model set designs its filter
+    for name in FILTER_ARRAYS:
+        arrays[f"filter_{name}"] = np.atleast_1d(np.asarray(getattr(design, name), dtype=float))
     for index, model in enumerate(models.models):
         arrays[f"mean_{index}"] = model.mean
         arrays[f"covariance_{index}"] = model.covariance
@@ -181,8 +196,28 @@ def _model_set(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> ModelSe
         FilterSpec(**{name: float(value) for name, value in spec.items()}),
         {str(key): str(value) for key, value in metadata.items()},
         calibration,
-        *(_decision(key, header[key], arrays) for key in LAYERS),
+        filter_design=_filter_design(header["version"], arrays),
+        **{key: _decision(key, header[key], arrays) for key in LAYERS},
     )
+
+
+def _filter_design(version: int, arrays: dict[str, np.ndarray]) -> GravityFilter | None:
+    """The stored gravity filter (None before version 6: designed by the model set)."""
+    if version < 6:
+        return None
+    values = {}
+    for name in FILTER_ARRAYS:
+        stored = f"filter_{name}"
+        if stored not in arrays:
+            raise ValueError(f"filter: array {stored} is missing")
+        if arrays[stored].dtype != np.float64:
+            raise ValueError(f"{stored}: expected float64, got {arrays[stored].dtype}")
+        values[name] = arrays[stored]
+    if values["d"].shape != (1,):
+        raise ValueError(f"filter_d: has shape {values['d'].shape}, expected (1,)")
+    design = GravityFilter(values["a"], values["b"], values["c"], float(values["d"][0]))
+    design.check()
+    return design
 
 
 def _decision(key: str, entry: Any, arrays: dict[str, np.ndarray]) -> DecisionLayer | None:

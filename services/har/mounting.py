@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+import pinocchio as pin
 
 __all__ = ["DEFAULT_MOUNTING", "MountConfig", "MountEstimator", "kabsch"]
 
@@ -191,12 +191,12 @@ class MountEstimator:
         """The estimate's turn less ``min_deg`` about the same axis."""
         if self.config.min_deg == 0.0:
             return estimate
-        vector = Rotation.from_matrix(estimate).as_rotvec()
+        vector = pin.log3(estimate)
         angle = float(np.linalg.norm(vector))
         kept = max(0.0, angle - math.radians(self.config.min_deg))
         if kept == 0.0:
             return np.eye(3)
-        return Rotation.from_rotvec(vector * (kept / angle)).as_matrix()
+        return np.asarray(pin.exp3(vector * (kept / angle)))
 
     def _estimate(self, start: np.ndarray) -> np.ndarray:
         config = self.config

@@ -13,7 +13,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy import signal
 
 from tandem.messages import Wrist
 
@@ -21,9 +20,11 @@ __all__ = [
     "FEATURES",
     "Calibration",
     "FilterSpec",
+    "GravityFilter",
     "GravitySplitter",
     "OrientationCalibrator",
     "as_right_wrist",
+    "design_gravity_filter",
     "gravity_filter",
     "rest_rotation",
 ]
@@ -58,14 +59,62 @@ class FilterSpec(NamedTuple):
     attenuation_db: float = 40.0
 
 
+class GravityFilter(NamedTuple):
+    """The gravity low-pass as a discrete state-space system of one input and one output:
+    ``x[k+1] = a x[k] + b u[k]``, ``y[k] = c x[k] + d u[k]``.
+
+    Attributes:
+        a: State matrix (n, n).
+        b: Input vector (n,).
+        c: Output vector (n,).
+        d: Feedthrough.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: float
+
+    def check(self) -> None:
+        """Raises ``ValueError`` naming what is wrong: shapes, a value that is not finite, or
+        an unstable system (a pole on or outside the unit circle)."""
+        order = len(self.b)
+        shapes = {"a": (order, order), "b": (order,), "c": (order,)}
+        for name, shape in shapes.items():
+            value = getattr(self, name)
+            if value.shape != shape:
+                raise ValueError(f"filter design: {name} has shape {value.shape}, expected {shape}")
+        values = (self.a, self.b, self.c, np.array([self.d]))
+        if order == 0 or not all(np.isfinite(value).all() for value in values):
+            raise ValueError("filter design: need a state of order 1 or more, all finite")
+        if np.abs(np.linalg.eigvals(self.a)).max() >= 1.0:
+            raise ValueError("filter design: unstable (a pole on or outside the unit circle)")
+
+
 def gravity_filter(rate_hz: float, spec: FilterSpec) -> tuple[np.ndarray, np.ndarray]:
     """The transfer function (numerator, denominator) of :class:`GravitySplitter`'s low-pass
     at ``rate_hz`` [Hz]: the lowest-order Chebyshev type I design that meets ``spec``."""
+    from scipy import signal  # a second of start-up: only where a filter is designed
+
     order, edge = signal.cheb1ord(
         spec.pass_hz, spec.stop_hz, spec.ripple_db, spec.attenuation_db, fs=rate_hz
     )
     numerator, denominator = signal.cheby1(order, spec.ripple_db, edge, fs=rate_hz)
     return numerator, denominator
+
+
+def design_gravity_filter(rate_hz: float, spec: FilterSpec) -> GravityFilter:
+    """:func:`gravity_filter` as a state-space system (controller canonical form); raises
+    ``ValueError`` if the edges are not ``0 < pass_hz < stop_hz < rate_hz / 2``."""
+    from scipy import signal
+
+    if not 0.0 < spec.pass_hz < spec.stop_hz < rate_hz / 2.0:
+        raise ValueError(
+            f"filter: need 0 < pass_hz ({spec.pass_hz}) < stop_hz ({spec.stop_hz}) "
+            f"< rate_hz / 2 ({rate_hz / 2.0})"
+        )
+    a, b, c, d = signal.tf2ss(*gravity_filter(rate_hz, spec))
+    return GravityFilter(a, b[:, 0], c[0], float(d[0, 0]))
 
 
 class Calibration(NamedTuple):
@@ -159,22 +208,23 @@ class GravitySplitter:
     Args:
         rate_hz: Sample rate [Hz]; the stopband edge must be below Nyquist.
         spec: Filter design (default: :class:`FilterSpec` defaults).
+        design: The filter already designed for ``rate_hz`` and ``spec`` (a model file
+            carries it); None: designed here (:func:`design_gravity_filter`).
     """
 
-    def __init__(self, rate_hz: float, spec: FilterSpec | None = None) -> None:
+    def __init__(
+        self, rate_hz: float, spec: FilterSpec | None = None, design: GravityFilter | None = None
+    ) -> None:
         spec = spec or FilterSpec()
-        if not 0.0 < spec.pass_hz < spec.stop_hz < rate_hz / 2.0:
-            raise ValueError(
-                f"filter: need 0 < pass_hz ({spec.pass_hz}) < stop_hz ({spec.stop_hz}) "
-                f"< rate_hz / 2 ({rate_hz / 2.0})"
-            )
+        design = design or design_gravity_filter(rate_hz, spec)
+        design.check()
         self.rate_hz = float(rate_hz)
         self.spec = spec
-        # state space x' = A x + B u, y = C x + D u: cheap per sample, exact at rest
-        numerator, denominator = gravity_filter(rate_hz, spec)
-        a, b, c, d = signal.tf2ss(numerator, denominator)
-        self._a, self._b, self._c, self._d = a.T, b[:, 0], c[0], float(d[0, 0])
-        self._rest = np.linalg.solve(np.eye(len(a)) - a, b[:, 0])  # state at rest, unit input
+        self.design = design
+        # state space: cheap per sample, exact at rest
+        a, b = design.a, design.b
+        self._a, self._b, self._c, self._d = a.T, b, design.c, design.d
+        self._rest = np.linalg.solve(np.eye(len(a)) - a, b)  # state at rest, unit input
         self.reset()
 
     def reset(self) -> None:

@@ -135,7 +135,7 @@ class Recogniser:
         self._bank = WindowBank(models.models, models.rate_hz)
         self._lengths = self._bank.lengths
         self._resampler = StreamResampler(models.rate_hz)
-        self._splitter = GravitySplitter(models.rate_hz, models.filter)
+        self._splitter = GravitySplitter(models.rate_hz, models.filter, models.filter_design)
         self._calibrator = (
             None
             if models.calibration is None

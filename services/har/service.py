@@ -19,8 +19,7 @@ from tandem.clock import Clock
 from tandem.messages import TOPICS, Gesture, ImuBatch
 from tandem.service import Health, Service
 
-from .defaults import DEFAULT_MODELS
-from .modelfile import load_models
+from .modelfile import DEFAULT_MODELS, load_models
 from .source import GestureSource
 
 __all__ = ["HarService"]

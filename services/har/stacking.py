@@ -103,7 +103,9 @@ def _inputs_by_kind(
     features and cues computed once."""
     padded = held_still(recording, models.history_length / models.rate_hz)
     _, acceleration = resample(padded.stamps, padded.acceleration, models.rate_hz)
-    history = GravitySplitter(models.rate_hz, models.filter).push(acceleration)
+    history = GravitySplitter(models.rate_hz, models.filter, models.filter_design).push(
+        acceleration
+    )
     bank = WindowBank(models.models, models.rate_hz)
     ends = np.arange(models.history_length - 1, len(history), stride)
     chunks: dict[bool, list[np.ndarray]] = {kind: [] for kind in kinds}

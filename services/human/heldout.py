@@ -12,7 +12,7 @@ from typing import Any
 
 from tandem.har import Recogniser, load_models, stream_recording
 from tandem.har.bench import match_events
-from tandem.har.defaults import DEFAULT_MODELS
+from tandem.har.modelfile import DEFAULT_MODELS
 from tandem.har.synthetic import Span
 
 from .generation import gesture_spans, record_session

@@ -18,7 +18,7 @@ from tandem.har import (
     save_models,
     train,
 )
-from tandem.har.defaults import DEFAULT_MODELS
+from tandem.har.modelfile import DEFAULT_MODELS
 
 WHARF = Path(__file__).resolve().parents[3] / "shared" / "data" / "wharf"
 

@@ -12,7 +12,8 @@ import pytest
 from tandem.har import ModelFileError, ModelSet, load_models, save_models
 from tandem.har.cues import CUES, CueSpec
 from tandem.har.decision import DecisionLayer
-from tandem.har.modelfile import DECISION_ARRAYS
+from tandem.har.modelfile import DECISION_ARRAYS, FILTER_ARRAYS
+from tandem.har.preprocess import design_gravity_filter
 
 
 def test_round_trip_keeps_everything(small_models: ModelSet, tmp_path: Path) -> None:
@@ -24,6 +25,9 @@ def test_round_trip_keeps_everything(small_models: ModelSet, tmp_path: Path) -> 
     assert loaded.metadata == small_models.metadata
     assert small_models.calibration is not None
     assert loaded.calibration == small_models.calibration
+    for name in FILTER_ARRAYS:  # the filter as designed, read back exactly
+        stored, read = (getattr(m.filter_design, name) for m in (small_models, loaded))
+        np.testing.assert_array_equal(stored, read)
     for before, after in zip(small_models.models, loaded.models, strict=True):
         np.testing.assert_array_equal(before.mean, after.mean)
         np.testing.assert_array_equal(before.covariance, after.covariance)
@@ -86,8 +90,8 @@ def test_pickled_arrays_are_never_loaded(saved, tmp_path: Path) -> None:
     ("edit", "message"),
     [
         (lambda h: h.update(format="other"), "not a Tandem HAR model file"),
-        (lambda h: h.update(version=99), "version 99; this Tandem reads versions 4 and 5"),
-        (lambda h: h.update(version=3), "version 3; this Tandem reads versions 4 and 5"),
+        (lambda h: h.update(version=99), "version 99; this Tandem reads versions 4 and 5 and 6"),
+        (lambda h: h.update(version=3), "version 3; this Tandem reads versions 4 and 5 and 6"),
         (lambda h: h["models"][0].pop("repeated"), r"models\[0\]: repeated is missing"),
         (lambda h: h["models"][0].update(repeated=1), r"models\[0\].repeated: wrong type int"),
         (lambda h: h.pop("calibration"), "header: calibration is missing"),
@@ -126,6 +130,38 @@ def test_bad_arrays_are_refused(saved, tmp_path: Path, arrays, message) -> None:
     path, _ = saved
     with pytest.raises(ModelFileError, match=message):
         load_models(rewritten(path, tmp_path / "bad.npz", **arrays))
+
+
+@pytest.mark.parametrize(
+    ("arrays", "message"),
+    [
+        ({"filter_a": None}, "filter: array filter_a is missing"),
+        ({"filter_b": np.zeros(1, dtype=np.float32)}, "filter_b: expected float64"),
+        ({"filter_c": np.zeros(1)}, r"filter design: c has shape \(1,\), expected"),
+        ({"filter_d": np.zeros(2)}, r"filter_d: has shape \(2,\), expected \(1,\)"),
+        ({"filter_a": np.full((3, 3), np.nan)}, "filter design: need a state of order 1"),
+        ({"filter_a": 2.0 * np.eye(3)}, "filter design: unstable"),
+    ],
+)
+def test_a_bad_filter_design_is_refused(saved, tmp_path: Path, arrays, message) -> None:
+    path, _ = saved
+    with pytest.raises(ModelFileError, match=message):
+        load_models(rewritten(path, tmp_path / "bad.npz", **arrays))
+
+
+def test_a_version_5_file_has_its_filter_designed_when_read(saved, tmp_path: Path) -> None:
+    """Before version 6 a file held only the filter's specification: it is designed on reading,
+    as the models were trained with it."""
+    path, header = saved
+    header["version"] = 5
+    older = rewritten(
+        path, tmp_path / "v5.npz", header, **{f"filter_{name}": None for name in FILTER_ARRAYS}
+    )
+    loaded = load_models(older)
+    designed = design_gravity_filter(loaded.rate_hz, loaded.filter)
+    assert loaded.filter_design is not None
+    for name in FILTER_ARRAYS:
+        np.testing.assert_array_equal(getattr(loaded.filter_design, name), getattr(designed, name))
 
 
 def test_header_that_is_not_json(saved, tmp_path: Path) -> None:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tandem.har import Recogniser, load_models, stream_recording
-from tandem.har.defaults import DEFAULT_MODELS
+from tandem.har.modelfile import DEFAULT_MODELS
 from tandem.human import DEMO_PERSON, HAND, Actor, Primitive, draw_person
 from tandem.human.generation import (
     SCREWING_SEATS,

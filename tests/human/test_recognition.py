@@ -7,7 +7,8 @@ import pytest
 
 from tandem.har import Recogniser, load_models, stream_recording
 from tandem.har.bench import match_events
-from tandem.har.defaults import DEFAULT_MODELS, TRAINING_PERSONS
+from tandem.har.defaults import TRAINING_PERSONS
+from tandem.har.modelfile import DEFAULT_MODELS
 from tandem.har.synthetic import Span
 from tandem.human import DEMO_PERSON, is_held_out
 from tandem.human.generation import gesture_spans, record_session

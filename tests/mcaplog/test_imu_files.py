@@ -24,8 +24,7 @@ from tandem.bus import Bus
 from tandem.cli import main
 from tandem.errors import CONFIGURATION_EXIT
 from tandem.har.dataset import load_dataset
-from tandem.har.defaults import DEFAULT_MODELS
-from tandem.har.modelfile import load_models
+from tandem.har.modelfile import DEFAULT_MODELS, load_models
 from tandem.har.synthetic import ASSEMBLY_GESTURES, Person, generate
 from tandem.human.streams import Stream, record_stream
 from tandem.launcher import tandem_command
