@@ -35,6 +35,7 @@ from tandem.launcher import tandem_command
 from tandem.messages import TOPICS, RobotCommand, RobotFeedback, ServiceStatus
 
 from .errors import ControllerError
+from .service import DEFAULT_PERIOD_S
 
 __all__ = [
     "COMMAND_EVERY_S",
@@ -46,7 +47,7 @@ __all__ = [
     "run_benchmark",
 ]
 
-PERIOD_US = 2000.0
+PERIOD_US = DEFAULT_PERIOD_S * 1e6
 """The controller's default period [us]."""
 WINDOW_S = 2.0
 """How long each window lasts [s]: the 1000 periods the controller's health is over."""

@@ -53,7 +53,7 @@ from .proxqp_solver import ProxqpSolver
 from .reach_worker import ProcessReach
 from .solver import QPSolver
 
-__all__ = ["ControllerService"]
+__all__ = ["DEFAULT_PERIOD_S", "ControllerService"]
 
 log = logging.getLogger("tandem.controller")
 
@@ -62,6 +62,8 @@ REACH_READY_WAIT_S = 30.0
 """How long the control thread waits, before its first step, for the reach worker to come up
 (under ``--sim-time`` the cell's time would run on meanwhile, and the first commands' checks
 with it) [s]."""
+DEFAULT_PERIOD_S = 0.002
+"""The control period when none is given [s] (500 Hz)."""
 PERIOD_WINDOW = 1000
 """The control periods the health's ``period_us_median`` and ``period_us_p99`` are over (the
 latest: 2 s at 500 Hz)."""
@@ -78,7 +80,7 @@ class ControllerService(Service):
         self,
         bus: Bus,
         solver: str = "daqp",
-        period_s: float = 0.002,
+        period_s: float = DEFAULT_PERIOD_S,
         require_person: bool = False,
         clock: Clock | None = None,
     ) -> None:
@@ -107,7 +109,10 @@ class ControllerService(Service):
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--solver", choices=sorted(SOLVERS), default="daqp")
         parser.add_argument(
-            "--period", type=float, default=0.002, help="control period [s] (default 0.002)"
+            "--period",
+            type=float,
+            default=DEFAULT_PERIOD_S,
+            help=f"control period [s] (default {DEFAULT_PERIOD_S:g})",
         )
         parser.add_argument(
             "--require-person",
