@@ -10,7 +10,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import tandem
+import tandem.har as har
 from support.router import ROOT
 from tandem.cli import SERVICE_COMMANDS, build_parser
 from tandem.errors import TandemError
@@ -89,20 +92,22 @@ def test_the_check_sees_imports_inside_functions_and_relative_ones(tmp_path: Pat
     }
 
 
-def test_a_service_start_imports_no_other_command_line() -> None:
-    """``tandem run`` builds only the spine's parser: a service does not pay for HAR's
-    training (scikit-learn) when it starts."""
-    probe = (
-        "import sys\n"
-        "from tandem.cli import build_parser\n"
-        "build_parser('run').parse_args(['run', 'planner'])\n"
-        "heavy = ('tandem.har.cli', 'tandem.sim.cli', 'sklearn')\n"
-        "print(sorted(name for name in heavy if name in sys.modules))\n"
-    )
+def loaded_after(statements: str, heavy: tuple[str, ...]) -> list[str]:
+    """Which of the modules ``heavy`` a fresh interpreter has loaded after ``statements``."""
+    probe = f"import sys\n{statements}\nprint(*[name for name in {heavy!r} if name in sys.modules])"
     result = subprocess.run(
         [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=60
     )
-    assert result.stdout.split() == ["[]"]
+    return result.stdout.split()
+
+
+def test_a_service_start_imports_no_other_command_line() -> None:
+    """``tandem run`` builds only the spine's parser: a service does not pay for HAR's
+    training (scikit-learn) when it starts."""
+    parse = (
+        "from tandem.cli import build_parser\nbuild_parser('run').parse_args(['run', 'planner'])"
+    )
+    assert loaded_after(parse, ("tandem.har.cli", "tandem.sim.cli", "sklearn")) == []
     listed = {
         line.split()[0]
         for line in build_parser(None).format_help().splitlines()[5:]
@@ -115,19 +120,14 @@ def test_the_har_service_loads_only_what_recognition_needs() -> None:
     """Importing the HAR service loads neither training (scikit-learn), filter design
     (scipy.signal), scipy's rotations nor the person model: the package imports names on
     first use and a model file carries its designed filter. Every public name resolves."""
-    probe = (
-        "import sys\n"
-        "import tandem.har.service\n"
-        "heavy = ('sklearn', 'scipy.signal', 'scipy.spatial', 'tandem.human',"
-        " 'tandem.har.training')\n"
-        "print(sorted(name for name in heavy if name in sys.modules))\n"
-        "import tandem.har as har\n"
-        "print(all(getattr(har, name) is not None for name in har.__all__))\n"
-    )
-    result = subprocess.run(
-        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, timeout=60
-    )
-    assert result.stdout.split() == ["[]", "True"]
+    heavy = ("sklearn", "scipy.signal", "scipy.spatial", "tandem.human", "tandem.har.training")
+    assert loaded_after("import tandem.har.service", heavy) == []
+    for name in har.__all__:
+        assert getattr(har, name) is not None, name
+    with pytest.raises(
+        AttributeError, match=r"module 'tandem\.har' has no attribute 'Recogniserr'"
+    ):
+        har.Recogniserr  # noqa: B018 (the attribute access is the test)
 
 
 def class_names(root: Path) -> dict[str, list[str]]:

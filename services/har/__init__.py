@@ -10,8 +10,9 @@ Names are imported on first use, so that the service loads only what recognition
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from tandem.lazy import lazy_getattr
 
 # two functions named as their modules: bound at once, as importing a module binds its name
 from .cues import CUES, CueSpec, cues, cues_at
@@ -190,12 +191,7 @@ _MODULES = {
 """Public name -> the module that defines it."""
 
 
-def __getattr__(name: str) -> Any:
-    if name not in _MODULES:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{_MODULES[name]}", __name__), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_getattr(__name__, _MODULES)
 
 
 __all__ = [

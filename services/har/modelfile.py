@@ -205,14 +205,7 @@ def _filter_design(version: int, arrays: dict[str, np.ndarray]) -> GravityFilter
     """The stored gravity filter (None before version 6: designed by the model set)."""
     if version < 6:
         return None
-    values = {}
-    for name in FILTER_ARRAYS:
-        stored = f"filter_{name}"
-        if stored not in arrays:
-            raise ValueError(f"filter: array {stored} is missing")
-        if arrays[stored].dtype != np.float64:
-            raise ValueError(f"{stored}: expected float64, got {arrays[stored].dtype}")
-        values[name] = arrays[stored]
+    values = _float_arrays(arrays, "filter", FILTER_ARRAYS)
     if values["d"].shape != (1,):
         raise ValueError(f"filter_d: has shape {values['d'].shape}, expected (1,)")
     design = GravityFilter(values["a"], values["b"], values["c"], float(values["d"][0]))
@@ -235,17 +228,26 @@ def _decision(key: str, entry: Any, arrays: dict[str, np.ndarray]) -> DecisionLa
     fields = {item.name for item in dataclass_fields(CueSpec)}
     if not isinstance(cue_spec, dict) or set(cue_spec) != fields:
         raise ValueError(f"{key}.cues: expected the keys {', '.join(sorted(fields))}")
-    values = {}
-    for name in DECISION_ARRAYS:
-        stored = f"{key}_{name}"
-        if stored not in arrays:
-            raise ValueError(f"{key}: array {stored} is missing")
-        if arrays[stored].dtype != np.float64:
-            raise ValueError(f"{stored}: expected float64, got {arrays[stored].dtype}")
-        values[name] = arrays[stored]
+    values = _float_arrays(arrays, key, DECISION_ARRAYS)
     return DecisionLayer(
         tuple(labels), **values, cues=CueSpec(**{k: float(v) for k, v in cue_spec.items()})
     )
+
+
+def _float_arrays(
+    arrays: dict[str, np.ndarray], prefix: str, names: tuple[str, ...]
+) -> dict[str, np.ndarray]:
+    """The float64 arrays ``<prefix>_<name>`` of ``names``, by name; a missing one or one of
+    another type is a ``ValueError`` naming it."""
+    values = {}
+    for name in names:
+        stored = f"{prefix}_{name}"
+        if stored not in arrays:
+            raise ValueError(f"{prefix}: array {stored} is missing")
+        if arrays[stored].dtype != np.float64:
+            raise ValueError(f"{stored}: expected float64, got {arrays[stored].dtype}")
+        values[name] = arrays[stored]
+    return values
 
 
 def _typed(entry: Any, key: str, kind: type | tuple[type, ...], index: int) -> Any:
