@@ -179,7 +179,18 @@ def test_a_viewer_sees_the_page_and_its_controls_are_refused(
     context.close()
 
 
-def test_the_stop_button_zeroes_the_joint_velocities_within_100_ms(page: Any, bus: Bus) -> None:
+def start_the_task_afresh(cell: Cell, bus: Bus) -> None:
+    """The sim started anew (arms and objects where they begin) and the task over from its
+    first steps: the robot's first steps of the task are done, and a plan restarted in the
+    cell as they left it begins with an arm that holds the plate."""
+    cell.stop("sim")
+    cell.start("sim", "--backend", "kinematic", "--headless")
+    bus.query_one(TOPICS.planner_restart, 5.0)
+
+
+def test_the_stop_button_zeroes_the_joint_velocities_within_100_ms(
+    page: Any, bus: Bus, cell: Cell
+) -> None:
     """The click to the stop on the bus is the console's part; from there the controller
     brakes at its stop deceleration (``STOP_ACCELERATION_LIMIT``: 67 ms from 1 rad/s). The
     figures are printed."""
@@ -211,7 +222,7 @@ def test_the_stop_button_zeroes_the_joint_velocities_within_100_ms(page: Any, bu
     at_click = 0.0
     for _ in range(3):  # a click that came as a motion ended measures nothing: again
         if not wait_for(moving, 5.0, 0.002):  # the robot's steps are done, it waits
-            bus.query_one(TOPICS.planner_restart, 5.0)  # the task over: its first steps again
+            start_the_task_afresh(cell, bus)
         assert wait_for(moving, 90.0, 0.002), "never moved"
         stops.clear()
         page.click("#estop")
