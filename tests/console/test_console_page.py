@@ -181,11 +181,16 @@ def test_a_viewer_sees_the_page_and_its_controls_are_refused(
 
 def start_the_task_afresh(cell: Cell, bus: Bus) -> None:
     """The sim started anew (arms and objects where they begin) and the task over from its
-    first steps: the robot's first steps of the task are done, and a plan restarted in the
-    cell as they left it begins with an arm that holds the plate."""
+    first steps (a plan restarted in the cell as the earlier steps left it begins with an
+    arm that holds the plate)."""
     cell.stop("sim")
     cell.start("sim", "--backend", "kinematic", "--headless")
     bus.query_one(TOPICS.planner_restart, 5.0)
+
+
+def run_of(command: RobotCommand) -> str:
+    """The planner run a command is of (its id is TASK-RUN-N)."""
+    return command.id.rsplit("-", 2)[1]
 
 
 def test_the_stop_button_zeroes_the_joint_velocities_within_100_ms(
@@ -332,7 +337,9 @@ def test_the_controls_pause_inject_unblock_and_start_over(
     assert wait_for(lambda: page.inner_text("#mode") == "normal", 10.0)
 
 
-def test_a_failed_step_is_shown_blocked_and_the_operator_clears_it(page: Any, bus: Bus) -> None:
+def test_a_failed_step_is_shown_blocked_and_the_operator_clears_it(
+    page: Any, bus: Bus, cell: Cell
+) -> None:
     sent: list[RobotCommand] = []  # the planner's commands, newest last
 
     def on_command(command: RobotCommand, key: str) -> None:
@@ -340,12 +347,18 @@ def test_a_failed_step_is_shown_blocked_and_the_operator_clears_it(page: Any, bu
             sent.append(command)
 
     bus.subscribe(TOPICS.robot_command, on_command)
-    if not wait_for(lambda: sent, 5.0):  # the robot has nothing to do: the task over
-        bus.query_one(TOPICS.planner_restart, 5.0)
-    assert wait_for(lambda: sent, 30.0), "none sent"
+    # the task's first step, a long move from where the arms begin: the failures said below
+    # come before the controller's own answer, whatever the earlier tests left running
+    earlier = {run_of(command) for command in list(sent)}
+    start_the_task_afresh(cell, bus)
+
+    def of_the_run() -> list[RobotCommand]:
+        return [command for command in list(sent) if run_of(command) not in earlier]
+
+    assert wait_for(of_the_run, 30.0), ("none sent in the new run", earlier, sent)
     # the controller's report that a step failed, as a slipping grasp would give, for the
     # step and then for its retry (the task's one retry per agent): the agent is blocked
-    step = sent[-1]
+    step = of_the_run()[0]
 
     def same(command: RobotCommand) -> bool:
         fields = ("command", "arm", "pose", "object")
