@@ -259,8 +259,12 @@ def fresh_journal(path: Path, run: str) -> Path:
 
 
 def plan_of(state: PlannerState) -> tuple[object, ...]:
-    """What a planner state says of the plan (not its counters and times)."""
-    return (state.mode, state.solved, state.plan, state.next, state.nodes, state.hyperarcs)
+    """What a planner state says of the plan (not its counters and times: of a null mode's
+    wait, only whether the next action waits, as its time left depends on when it is said)."""
+    next_actions = tuple(
+        (a.agent, a.action, a.hyperarc, a.wait_s > 0.0, a.started) for a in state.next
+    )
+    return (state.mode, state.solved, state.plan, next_actions, state.nodes, state.hyperarcs)
 
 
 GESTURE_MARGIN_S = 0.05
