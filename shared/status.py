@@ -15,6 +15,13 @@ NO_LAUNCHER = "no launcher answered"
 NOT_LAUNCHED = "not one of its services"
 
 
+def first_status(bus: Bus, service: str, timeout_s: float = 1.0) -> ServiceStatus | None:
+    """The first status ``service`` answers on ``bus``, or None when none comes within
+    ``timeout_s`` [s]."""
+    replies = bus.query(TOPICS.status, timeout_s, service=service)
+    return next((reply for _, reply in replies if isinstance(reply, ServiceStatus)), None)
+
+
 def collect_status(config: BusConfig, timeout_s: float = 1.0) -> dict[str, Any]:
     """``{"services": [{"name", "alive", ...status fields}]}`` for every known or alive one;
     an absent one has ``absent_because``: the launcher's word on it, or why there is none."""

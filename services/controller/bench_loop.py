@@ -32,7 +32,8 @@ from tandem.baxter import ARMS
 from tandem.bus import Bus
 from tandem.config import loopback_cell
 from tandem.launcher import tandem_command
-from tandem.messages import TOPICS, RobotCommand, RobotFeedback, ServiceStatus
+from tandem.messages import TOPICS, RobotCommand, RobotFeedback
+from tandem.status import first_status
 
 from .errors import ControllerError
 from .service import DEFAULT_PERIOD_S
@@ -148,10 +149,8 @@ class _Commands:
 
 
 def _controller_health(bus: Bus) -> dict[str, Any] | None:
-    for _, reply in bus.query(TOPICS.status, 1.0, service="controller"):
-        if isinstance(reply, ServiceStatus):
-            return dict(reply.health)
-    return None
+    status = first_status(bus, "controller")
+    return None if status is None else dict(status.health)
 
 
 def _named_poses(bus: Bus) -> dict[str, list[str]]:

@@ -15,12 +15,12 @@ from typing import Any
 
 import pytest
 
-from support.bus import first_status
 from support.console import chromium_or_skip
 from support.demo import run_demo
 from support.router import free_port, wait_for, wait_port
 from tandem.bus import Bus
 from tandem.config import CONSOLE_PORT_VARIABLE, BusConfig
+from tandem.status import first_status
 
 
 def cpu_seconds(pid: int) -> float:

@@ -18,6 +18,7 @@ from tandem.bus import Bus, BusError
 from tandem.config import BusConfig
 from tandem.messages import TOPICS, BackendDescription, ServiceStatus, Topic
 from tandem.schema import Message
+from tandem.status import first_status
 
 M = TypeVar("M", bound=Message)
 
@@ -94,12 +95,6 @@ def service_status(bus: Bus, service: str, timeout_s: float = 5.0) -> ServiceSta
     replies = bus.query(TOPICS.status, timeout_s, service=service)
     assert len(replies) == 1 and isinstance(replies[0][1], ServiceStatus), replies
     return replies[0][1]
-
-
-def first_status(bus: Bus, service: str, timeout_s: float = 3.0) -> ServiceStatus | None:
-    """The first status ``service`` answers, or ``None`` when none comes in ``timeout_s`` [s]."""
-    replies = bus.query(TOPICS.status, timeout_s, service=service)
-    return next((reply for _, reply in replies if isinstance(reply, ServiceStatus)), None)
 
 
 def probe_status(config: BusConfig, service: str, timeout_s: float = 1.0) -> ServiceStatus | None:
