@@ -65,6 +65,9 @@ ASSEMBLY_CONFIG = TrainingConfig(
     body_variance_floor=0.2,
     threshold_quantile=1.0,
     threshold_margin=4.0,
+    # chosen on validation persons 100-119, both spreads (docs/har.md)
+    idle_components=16,
+    idle_margin=10.0,
 )
 """Training settings of the shipped models."""
 

@@ -11,6 +11,7 @@ import numpy as np
 from .bank import PARTS, WindowBank
 from .decision import DecisionLayer
 from .errors import HarError
+from .idle import IdleModel
 from .preprocess import FEATURES, Calibration, FilterSpec, GravityFilter, design_gravity_filter
 
 __all__ = ["LAYERS", "GestureModel", "ModelSet"]
@@ -151,6 +152,9 @@ class ModelSet:
             align with the model's gravity (a sensor mounted otherwise); its inputs are the
             turned distances (:meth:`~tandem.har.bank.WindowBank.turned_part_distances_at`)
             and the cues.
+        idle: The "no gesture" outcome (:class:`~tandem.har.idle.IdleModel`): a window is a
+            gesture only if that gesture's model explains it better than idle motion does;
+            None: every window a model accepts may be its gesture.
         filter_design: ``filter`` designed at ``rate_hz`` (None: designed here, with
             :func:`~tandem.har.preprocess.design_gravity_filter`; a model file carries it,
             so that recognising needs no filter design).
@@ -163,6 +167,7 @@ class ModelSet:
     calibration: Calibration | None = None
     decision: DecisionLayer | None = None
     turned_decision: DecisionLayer | None = None
+    idle: IdleModel | None = None
     filter_design: GravityFilter | None = None
 
     def __post_init__(self) -> None:

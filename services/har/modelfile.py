@@ -2,12 +2,13 @@
 
 It holds ``header``, a JSON document (UTF-8 bytes)::
 
-    {"format": "tandem-har-models", "version": 6, "rate_hz": 32.0,
+    {"format": "tandem-har-models", "version": 7, "rate_hz": 32.0,
      "filter": {"pass_hz": ..., "stop_hz": ..., "ripple_db": ..., "attenuation_db": ...},
      "calibration": null or {"seconds": ..., "canonical": [x, y, z]},
      "decision": null or {"labels": [...], "cue_names": [...],
                           "cues": {"window_s": ..., "min_period_s": ..., "max_period_s": ...}},
      "turned_decision": null or the same keys as "decision",
+     "idle": null or {"margin": ...},
      "models": [{"label": ..., "duration_s": ..., "threshold": ..., "scales": [...],
                  "components": [gravity, body], "repeated": false}, ...],
      "metadata": {...}}
@@ -17,13 +18,16 @@ decision layer, ``decision_centre`` (F,), ``decision_scale`` (F,), ``decision_co
 (labels, F) and ``decision_intercepts`` (labels,), float64, and likewise ``turned_decision_*``
 for a turned layer; ``filter_a`` (n, n), ``filter_b`` (n,), ``filter_c`` (n,) and ``filter_d``
 (1,), float64: the gravity filter as designed for ``filter`` at ``rate_hz``
-(:class:`~tandem.har.preprocess.GravityFilter`). Version 2 added ``calibration``, version 3
+(:class:`~tandem.har.preprocess.GravityFilter`); with an idle model, ``idle_weights`` (K,),
+``idle_means`` (K, 6) and ``idle_covariances`` (K, 6, 6), float64
+(:class:`~tandem.har.idle.IdleModel`). Version 2 added ``calibration``, version 3
 ``decision``, version 4 the layers' ``cue_names`` (the cues changed: none depends on how the
 sensor sits) and ``turned_decision``, version 5 ``repeated`` (a version 4 file is read with
 ``repeated`` false), version 6 the ``filter_*`` arrays (an older file's filter is designed
-when it is read); older files are refused with their version. ``cue_names`` must be the
-cues this Tandem computes (:data:`~tandem.har.cues.CUES`), in order: a layer trained on
-other cues (the nine before the jerk cues) is refused by them.
+when it is read), version 7 ``idle`` (an older file has no idle model); older files are
+refused with their version. ``cue_names`` must be the cues this Tandem computes
+(:data:`~tandem.har.cues.CUES`), in order: a layer trained on other cues (the nine before the
+jerk cues) is refused by them.
 """
 
 from __future__ import annotations
@@ -40,6 +44,7 @@ import numpy as np
 from .cues import CUES, CueSpec
 from .decision import DecisionLayer
 from .errors import HarError, ModelFileError
+from .idle import IdleModel
 from .model import LAYERS, GestureModel, ModelSet
 from .preprocess import Calibration, FilterSpec, GravityFilter
 
@@ -48,6 +53,7 @@ __all__ = [
     "DEFAULT_MODELS",
     "FILTER_ARRAYS",
     "FORMAT",
+    "IDLE_ARRAYS",
     "READABLE_VERSIONS",
     "VERSION",
     "load_models",
@@ -58,12 +64,16 @@ DEFAULT_MODELS = Path(__file__).parent / "models" / "assembly.npz"
 """Where the shipped models are (:mod:`~tandem.har.defaults` says how they are trained)."""
 
 FORMAT = "tandem-har-models"
-VERSION = 6
-READABLE_VERSIONS = (4, 5, 6)
-"""Versions this Tandem reads (4: before ``repeated``; 4 and 5: before ``filter_*``)."""
+VERSION = 7
+READABLE_VERSIONS = (4, 5, 6, 7)
+"""Versions this Tandem reads (4: before ``repeated``; 4 and 5: before ``filter_*``; 4 to 6:
+before ``idle``)."""
 
 FILTER_ARRAYS = ("a", "b", "c", "d")
 """The arrays of the gravity filter's design, each stored as ``filter_<name>``."""
+
+IDLE_ARRAYS = ("weights", "means", "covariances")
+"""The arrays of the idle model, each stored as ``idle_<name>``."""
 
 DECISION_ARRAYS = ("centre", "scale", "coefficients", "intercepts")
 """The arrays of a decision layer, each stored as ``<layer>_<name>``, the layer named as its
@@ -85,6 +95,7 @@ def save_models(path: str | Path, models: ModelSet) -> None:
         },
         "decision": _layer_entry(models.decision),
         "turned_decision": _layer_entry(models.turned_decision),
+        "idle": None if models.idle is None else {"margin": models.idle.margin},
         "models": [
             {
                 "label": model.label,
@@ -113,6 +124,9 @@ def save_models(path: str | Path, models: ModelSet) -> None:
         if layer is not None:
             for name in DECISION_ARRAYS:
                 arrays[f"{key}_{name}"] = getattr(layer, name)
+    if models.idle is not None:
+        for name in IDLE_ARRAYS:
+            arrays[f"idle_{name}"] = getattr(models.idle, name)
     with open(path, "wb") as file:
         np.savez_compressed(file, **arrays)
 
@@ -144,7 +158,7 @@ def load_models(path: str | Path) -> ModelSet:
     if header.get("version") not in READABLE_VERSIONS:
         raise ModelFileError(
             f"{path}: version {header.get('version')!r}; this Tandem reads versions "
-            + " and ".join(str(version) for version in READABLE_VERSIONS)
+            + ", ".join(str(version) for version in READABLE_VERSIONS)
         )
     try:
         return _model_set(header, arrays)
@@ -196,9 +210,25 @@ def _model_set(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> ModelSe
         FilterSpec(**{name: float(value) for name, value in spec.items()}),
         {str(key): str(value) for key, value in metadata.items()},
         calibration,
+        idle=_idle(header, arrays),
         filter_design=_filter_design(header["version"], arrays),
         **{key: _decision(key, header[key], arrays) for key in LAYERS},
     )
+
+
+def _idle(header: dict[str, Any], arrays: dict[str, np.ndarray]) -> IdleModel | None:
+    """The stored idle model (None before version 7, or where the header says none)."""
+    if header["version"] < 7:
+        return None
+    entry = header["idle"]
+    if entry is None:
+        return None
+    if not isinstance(entry, dict) or set(entry) != {"margin"}:
+        raise ValueError("idle: expected null or the key margin")
+    margin = entry["margin"]
+    if not isinstance(margin, (int, float)) or isinstance(margin, bool):
+        raise ValueError(f"idle.margin: wrong type {type(margin).__name__}")
+    return IdleModel(**_float_arrays(arrays, "idle", IDLE_ARRAYS), margin=float(margin))
 
 
 def _filter_design(version: int, arrays: dict[str, np.ndarray]) -> GravityFilter | None:

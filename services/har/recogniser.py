@@ -170,6 +170,7 @@ class Recogniser:
             self._calibrator.reset()
         self._splitter.reset()
         self._history = np.empty((0, 6))
+        self._idle_rows = np.empty(0)  # the idle model's distance of each history row
         self._candidate: Detection | None = None
         self._candidate_cost = math.inf
         self._last_end = -math.inf
@@ -212,6 +213,8 @@ class Recogniser:
             if self._mount.push(features[:count, :3]):
                 change = self._mount.rotation @ before.T
                 self._history = (self._history.reshape(-1, 3) @ change.T).reshape(-1, 6)
+                if self.models.idle is not None:
+                    self._idle_rows = self.models.idle.row_distances(self._history)
             times, features = times[count:], features[count:]
         return detections
 
@@ -242,6 +245,8 @@ class Recogniser:
             costs = np.where(scores < 0.0, distances, np.inf)
         else:
             costs = self._decided(history, parts, distances, scores, windows)
+        if self.models.idle is not None:
+            costs = np.where(self._not_idle(features, distances, windows), costs, np.inf)
         bests = costs.argmin(axis=1).tolist()
         lowest = costs.min(axis=1).tolist()
         detections = []
@@ -280,6 +285,22 @@ class Recogniser:
                 self._reported(self._candidate)
                 self._candidate = None
         return detections
+
+    def _not_idle(
+        self, features: np.ndarray, distances: np.ndarray, windows: np.ndarray
+    ) -> np.ndarray:
+        """Where (count, models) a model's window is better explained by its gesture than by
+        idle motion, by the idle model's margin; keeps the idle distances of the history's
+        rows."""
+        idle = self.models.idle
+        assert idle is not None
+        rows = np.concatenate((self._idle_rows, idle.row_distances(features)))
+        self._idle_rows = rows[-self._history_length :]
+        sums = np.concatenate(([0.0], np.cumsum(rows)))
+        ends = len(rows) - len(features) + 1 + np.arange(len(features))  # one past each row
+        starts = np.maximum(ends[:, None] - windows, 0)
+        means = (sums[ends][:, None] - sums[starts]) / (ends[:, None] - starts)
+        return distances <= means - idle.margin
 
     def _reported(self, detection: Detection) -> None:
         self._last_end = detection.t_end

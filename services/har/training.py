@@ -19,6 +19,7 @@ from tandem.recordings import Recording
 
 from .errors import TrainingError
 from .gmr import fit_mixture, regress
+from .idle import fit_idle_model
 from .model import GestureModel, ModelSet
 from .preprocess import (
     Calibration,
@@ -63,6 +64,10 @@ class TrainingConfig:
         threshold_margin: Added to that quantile (distances are per-step negative
             log-likelihoods: a margin of 1 allows windows e^0.5 times less likely per step).
         negative_margin: How far below the closest negative window a threshold stays.
+        idle_components: Components of the idle model (the "no gesture" outcome,
+            :class:`~tandem.har.idle.IdleModel`) fitted on the negatives without a gesture;
+            0: none, and those negatives lower the thresholds instead.
+        idle_margin: The idle model's margin (dimensionless, as the distances).
         seed: Seed of the subsets and of the k-means initialisation.
     """
 
@@ -83,6 +88,8 @@ class TrainingConfig:
     threshold_quantile: float = 1.0
     threshold_margin: float = 4.0
     negative_margin: float = 0.5
+    idle_components: int = 0
+    idle_margin: float = 0.0
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -105,6 +112,8 @@ class TrainingConfig:
             "threshold_quantile": 0.0 < self.threshold_quantile <= 1.0,
             "threshold_margin": self.threshold_margin >= 0.0,
             "negative_margin": self.negative_margin >= 0.0,
+            "idle_components": 0 <= self.idle_components <= 256,
+            "idle_margin": math.isfinite(self.idle_margin) and self.idle_margin >= 0.0,
         }
         bad = [name for name, ok in checks.items() if not ok]
         if bad:
@@ -175,7 +184,8 @@ def train(
     lowered to ``negative_margin`` below the closest window of any negative (but not below
     the median training distance), so that such motion is not taken for the gesture. A
     negative whose metadata name ``gestures`` (comma-separated labels) performed in it sets
-    the thresholds of the other labels only.
+    the thresholds of the other labels only. With ``idle_components``, the negatives
+    without a gesture train the idle model instead of lowering thresholds.
     ``progress(done, total, label)`` is called as each gesture is done.
     """
     config = config or TrainingConfig()
@@ -187,9 +197,18 @@ def train(
         return features_of(recording, config.rate_hz, config.filter, calibration)
 
     negative_features = [
-        (set(recording.metadata.get("gestures", "").split(",")), featured(recording))
+        (set(filter(None, recording.metadata.get("gestures", "").split(","))), featured(recording))
         for recording in negatives
     ]
+    idle = None
+    if config.idle_components:
+        idle = fit_idle_model(
+            [features for labels, features in negative_features if not labels],
+            config.idle_components,
+            config.idle_margin,
+            seed=config.seed,
+        )
+        negative_features = [(labels, features) for labels, features in negative_features if labels]
     models = []
     for done, (label, group) in enumerate(recordings.items(), start=1):
         features = [featured(recording) for recording in group]
@@ -199,7 +218,7 @@ def train(
             progress(done, len(recordings), label)
     info = {"classes": ",".join(recordings), **(metadata or {})}
     info["examples"] = ",".join(f"{label}:{len(group)}" for label, group in recordings.items())
-    return ModelSet(tuple(models), config.rate_hz, config.filter, info, calibration)
+    return ModelSet(tuple(models), config.rate_hz, config.filter, info, calibration, idle=idle)
 
 
 def _rest_directions(recordings: Sequence[Recording], config: TrainingConfig) -> np.ndarray:

@@ -12,7 +12,8 @@ import pytest
 from tandem.har import ModelFileError, ModelSet, load_models, save_models
 from tandem.har.cues import CUES, CueSpec
 from tandem.har.decision import DecisionLayer
-from tandem.har.modelfile import DECISION_ARRAYS, FILTER_ARRAYS
+from tandem.har.idle import fit_idle_model
+from tandem.har.modelfile import DECISION_ARRAYS, FILTER_ARRAYS, IDLE_ARRAYS
 from tandem.har.preprocess import design_gravity_filter
 
 
@@ -90,8 +91,8 @@ def test_pickled_arrays_are_never_loaded(saved, tmp_path: Path) -> None:
     ("edit", "message"),
     [
         (lambda h: h.update(format="other"), "not a Tandem HAR model file"),
-        (lambda h: h.update(version=99), "version 99; this Tandem reads versions 4 and 5 and 6"),
-        (lambda h: h.update(version=3), "version 3; this Tandem reads versions 4 and 5 and 6"),
+        (lambda h: h.update(version=99), "version 99; this Tandem reads versions 4, 5, 6, 7"),
+        (lambda h: h.update(version=3), "version 3; this Tandem reads versions 4, 5, 6, 7"),
         (lambda h: h["models"][0].pop("repeated"), r"models\[0\]: repeated is missing"),
         (lambda h: h["models"][0].update(repeated=1), r"models\[0\].repeated: wrong type int"),
         (lambda h: h.pop("calibration"), "header: calibration is missing"),
@@ -270,6 +271,57 @@ def test_round_trip_keeps_the_decision_layers(decided) -> None:
 )
 def test_bad_decision_layers_are_refused(decided, tmp_path: Path, edit, arrays, message) -> None:
     _, path, header = decided
+    if edit is not None:
+        edit(header)
+    with pytest.raises(ModelFileError, match=message):
+        load_models(rewritten(path, tmp_path / "bad.npz", header, **arrays))
+
+
+@pytest.fixture
+def idled(small_models: ModelSet, tmp_path: Path) -> tuple[ModelSet, Path, dict]:
+    rng = np.random.default_rng(3)
+    idle = fit_idle_model([rng.normal(size=(400, 6)), rng.normal(2.0, 0.5, (300, 6))], 2, 1.5)
+    models = replace(small_models, idle=idle)
+    path = tmp_path / "idled.npz"
+    save_models(path, models)
+    with np.load(path) as archive:
+        header = json.loads(archive["header"].tobytes())
+    return models, path, header
+
+
+def test_round_trip_keeps_the_idle_model(idled) -> None:
+    models, path, _ = idled
+    loaded = load_models(path)
+    assert loaded.idle is not None and models.idle is not None
+    assert loaded.idle.margin == 1.5
+    for name in IDLE_ARRAYS:
+        np.testing.assert_array_equal(getattr(loaded.idle, name), getattr(models.idle, name))
+
+
+def test_a_version_6_file_has_no_idle_model(idled, tmp_path: Path) -> None:
+    _, path, header = idled
+    header["version"] = 6
+    header.pop("idle")
+    older = rewritten(path, tmp_path / "v6.npz", header)
+    assert load_models(older).idle is None
+
+
+@pytest.mark.parametrize(
+    ("edit", "arrays", "message"),
+    [
+        (lambda h: h.pop("idle"), {}, "header: idle is missing"),
+        (lambda h: h.update(idle={"margin": "x"}), {}, "idle.margin: wrong type str"),
+        (lambda h: h.update(idle={"margin": -1.0}), {}, "idle model: margin must be >= 0"),
+        (lambda h: h.update(idle={}), {}, "idle: expected null or the key margin"),
+        (None, {"idle_weights": None}, "idle: array idle_weights is missing"),
+        (None, {"idle_weights": np.array([0.5, 0.6])}, "weights must be positive and sum to 1"),
+        (None, {"idle_means": np.full((2, 6), np.nan)}, "must be finite"),
+        (None, {"idle_covariances": np.zeros((2, 6, 6))}, "must be positive definite"),
+        (None, {"idle_means": np.zeros((3, 6))}, r"means \(3, 6\) and covariances"),
+    ],
+)
+def test_a_bad_idle_model_is_refused(idled, tmp_path: Path, edit, arrays, message) -> None:
+    _, path, header = idled
     if edit is not None:
         edit(header)
     with pytest.raises(ModelFileError, match=message):
