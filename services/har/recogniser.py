@@ -65,21 +65,22 @@ class BatchResult(NamedTuple):
 class Recogniser:
     """Compares the windows of a stream with every model and reports gestures.
 
-    Samples are resampled to the models' rate and preprocessed as in training (with the
-    models' orientation calibration, the first seconds of a stream, which set it, are
-    compared once they are all in). At every
-    step the models whose distance is under their threshold are accepted, and the accepted
-    model of smallest distance (the most likely one) is a candidate. With a decision layer,
-    once every model's window is in the stream, a step with any model accepted has as
-    candidate the label the layer finds most probable (its model's best window); with a turned
-    layer too, a step with no model accepted but some model accepting its window turned onto
-    the model's gravity by more than :data:`MIN_TURN_RAD` (a sensor mounted otherwise) has
-    the turned layer's. A candidate is reported once no better one (closer; with the layer,
-    more probable) came for ``hold_s``, and a window overlapping a reported gesture by more
-    than ``max_overlap`` of its length is not a new gesture, nor is a window of a ``repeated``
-    model (a stretch of a repeated motion, such as screwing's strokes) of the label last
-    reported that starts within ``continue_s`` of that gesture's end (the gesture goes on to
-    the window's end), so one performed gesture yields one event.
+    Samples are resampled to the models' rate and preprocessed as in training (with the models'
+    orientation calibration, the first seconds of a stream, which set it, are compared once they are
+    all in). At every step the models whose distance is under their threshold are accepted, and the
+    accepted model of smallest distance (the most likely one) is a candidate. With a decision layer,
+    once every model's window is in the stream, a step with any model accepted has as candidate the
+    label the layer finds most probable (its model's best window); with a turned layer too, a step
+    with no model accepted but some model accepting its window turned onto the model's gravity by
+    more than :data:`MIN_TURN_RAD` (a sensor mounted otherwise) has the turned layer's. With an idle
+    model in the set (:mod:`~tandem.har.idle`, the "no gesture" outcome), a model's window is a
+    candidate only where the model explains it better than idle motion, by the idle model's margin.
+    A candidate is reported once no better one (closer; with the layer, more probable) came for
+    ``hold_s``, and a window overlapping a reported gesture by more than ``max_overlap`` of its
+    length is not a new gesture, nor is a window of a ``repeated`` model (a stretch of a repeated
+    motion, such as screwing's strokes) of the label last reported that starts within ``continue_s``
+    of that gesture's end (the gesture goes on to the window's end), so one performed gesture yields
+    one event.
 
     Args:
         models: The gestures to recognise.
