@@ -52,13 +52,17 @@ def rewritten(source: Path, target: Path, header=None, **arrays) -> Path:
     return target
 
 
-@pytest.fixture
-def saved(small_models: ModelSet, tmp_path: Path) -> tuple[Path, dict]:
-    path = tmp_path / "good.npz"
-    save_models(path, small_models)
+def saved_with_header(path: Path, models: ModelSet) -> tuple[Path, dict]:
+    """``models`` saved at ``path``, and the file's header as read back."""
+    save_models(path, models)
     with np.load(path) as archive:
         header = json.loads(archive["header"].tobytes())
     return path, header
+
+
+@pytest.fixture
+def saved(small_models: ModelSet, tmp_path: Path) -> tuple[Path, dict]:
+    return saved_with_header(tmp_path / "good.npz", small_models)
 
 
 def test_missing_and_non_model_files(tmp_path: Path) -> None:
@@ -199,11 +203,7 @@ def decided(small_models: ModelSet, tmp_path: Path) -> tuple[ModelSet, Path, dic
         decision=random_layer(small_models.labels, inputs, 0),
         turned_decision=random_layer(small_models.labels, inputs, 1),
     )
-    path = tmp_path / "decided.npz"
-    save_models(path, models)
-    with np.load(path) as archive:
-        header = json.loads(archive["header"].tobytes())
-    return models, path, header
+    return models, *saved_with_header(tmp_path / "decided.npz", models)
 
 
 def test_round_trip_keeps_the_decision_layers(decided) -> None:
@@ -282,11 +282,7 @@ def idled(small_models: ModelSet, tmp_path: Path) -> tuple[ModelSet, Path, dict]
     rng = np.random.default_rng(3)
     idle = fit_idle_model([rng.normal(size=(400, 6)), rng.normal(2.0, 0.5, (300, 6))], 2, 1.5)
     models = replace(small_models, idle=idle)
-    path = tmp_path / "idled.npz"
-    save_models(path, models)
-    with np.load(path) as archive:
-        header = json.loads(archive["header"].tobytes())
-    return models, path, header
+    return models, *saved_with_header(tmp_path / "idled.npz", models)
 
 
 def test_round_trip_keeps_the_idle_model(idled) -> None:
