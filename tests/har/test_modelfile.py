@@ -271,10 +271,16 @@ def test_round_trip_keeps_the_decision_layers(decided) -> None:
 )
 def test_bad_decision_layers_are_refused(decided, tmp_path: Path, edit, arrays, message) -> None:
     _, path, header = decided
+    assert_refused_edited(path, header, edit, arrays, message, tmp_path)
+
+
+def assert_refused_edited(path: Path, header: dict, edit, arrays, message, folder: Path) -> None:
+    """The file at ``path`` with its header edited by ``edit`` (if any) and ``arrays``
+    replaced is refused with ``message``."""
     if edit is not None:
         edit(header)
     with pytest.raises(ModelFileError, match=message):
-        load_models(rewritten(path, tmp_path / "bad.npz", header, **arrays))
+        load_models(rewritten(path, folder / "bad.npz", header, **arrays))
 
 
 @pytest.fixture
@@ -318,7 +324,4 @@ def test_a_version_6_file_has_no_idle_model(idled, tmp_path: Path) -> None:
 )
 def test_a_bad_idle_model_is_refused(idled, tmp_path: Path, edit, arrays, message) -> None:
     _, path, header = idled
-    if edit is not None:
-        edit(header)
-    with pytest.raises(ModelFileError, match=message):
-        load_models(rewritten(path, tmp_path / "bad.npz", header, **arrays))
+    assert_refused_edited(path, header, edit, arrays, message, tmp_path)
