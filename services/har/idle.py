@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -24,8 +25,6 @@ from .errors import HarError, TrainingError
 from .preprocess import FEATURES
 
 __all__ = ["IdleModel", "fit_idle_model"]
-
-_LOG_TWO_PI = math.log(2.0 * math.pi)
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,12 +71,21 @@ class IdleModel:
         object.__setattr__(self, "weights", weights)
         object.__setattr__(self, "means", means)
         object.__setattr__(self, "covariances", covariances)
-        cholesky = np.linalg.cholesky(covariances)
-        object.__setattr__(self, "_whitening", np.linalg.inv(cholesky))
-        log_dets = 2.0 * np.log(np.diagonal(cholesky, axis1=1, axis2=2)).sum(axis=1)
-        # -2 log p(x) = -2 logsumexp_k(log w_k - (d_k(x) + log det_k + 6 log 2 pi) / 2), and
-        # the gesture distances leave out 6 log 2 pi
-        object.__setattr__(self, "_offsets", 2.0 * np.log(weights) - log_dets)
+
+    @cached_property
+    def _cholesky(self) -> np.ndarray:
+        return np.linalg.cholesky(self.covariances)
+
+    @cached_property
+    def _whitening(self) -> np.ndarray:
+        return np.linalg.inv(self._cholesky)
+
+    @cached_property
+    def _offsets(self) -> np.ndarray:
+        """``2 log w_k - log det_k``: -2 log p(x) = -2 logsumexp_k(log w_k - (d_k(x) +
+        log det_k + 6 log 2 pi) / 2), and the gesture distances leave out 6 log 2 pi."""
+        log_dets = 2.0 * np.log(np.diagonal(self._cholesky, axis1=1, axis2=2)).sum(axis=1)
+        return 2.0 * np.log(self.weights) - log_dets
 
     @property
     def components(self) -> int:
@@ -86,11 +94,9 @@ class IdleModel:
 
     def row_distances(self, features: np.ndarray) -> np.ndarray:
         """``-2 log p(row)`` less ``6 log 2 pi`` of feature rows (N, 6); shape (N,)."""
-        whitening: np.ndarray = self._whitening  # type: ignore[attr-defined]
-        offsets: np.ndarray = self._offsets  # type: ignore[attr-defined]
         centred = features[:, None, :] - self.means[None]  # (N, K, 6)
-        whitened = np.einsum("kij,nkj->nki", whitening, centred)
-        exponents = offsets[None] - np.einsum("nki,nki->nk", whitened, whitened)  # 2 log(...)
+        whitened = np.einsum("kij,nkj->nki", self._whitening, centred)
+        exponents = self._offsets[None] - np.einsum("nki,nki->nk", whitened, whitened)
         top = exponents.max(axis=1)
         return -(top + 2.0 * np.log(np.exp((exponents - top[:, None]) / 2.0).sum(axis=1)))
 
