@@ -21,6 +21,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .covariances import check_covariances
 from .errors import HarError, TrainingError
 from .preprocess import FEATURES
 
@@ -62,10 +63,7 @@ class IdleModel:
             raise HarError("idle model: weights, means and covariances must be finite")
         if np.any(weights <= 0.0) or not abs(weights.sum() - 1.0) < 1e-6:
             raise HarError(f"idle model: weights must be positive and sum to 1, got {weights}")
-        if not np.allclose(covariances, covariances.transpose(0, 2, 1), atol=1e-9):
-            raise HarError("idle model: covariances must be symmetric")
-        if np.linalg.eigvalsh(covariances).min() <= 0.0:
-            raise HarError("idle model: covariances must be positive definite")
+        check_covariances(covariances, "idle model")
         if not (math.isfinite(self.margin) and self.margin >= 0.0):
             raise HarError(f"idle model: margin must be >= 0, got {self.margin}")
         object.__setattr__(self, "weights", weights)

@@ -9,6 +9,7 @@ from functools import cached_property
 import numpy as np
 
 from .bank import PARTS, WindowBank
+from .covariances import check_covariances
 from .decision import DecisionLayer
 from .errors import HarError
 from .idle import IdleModel
@@ -66,12 +67,9 @@ class GestureModel:
             )
         if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(covariance))):
             raise HarError(f"{where}: mean and covariance must be finite")
-        if not np.allclose(covariance, covariance.transpose(0, 2, 1), atol=1e-9):
-            raise HarError(f"{where}: covariances must be symmetric")
+        check_covariances(covariance, where)
         if np.any(covariance[:, :3, 3:] != 0.0) or np.any(covariance[:, 3:, :3] != 0.0):
             raise HarError(f"{where}: covariances must be block-diagonal (gravity, body)")
-        if np.linalg.eigvalsh(covariance).min() <= 0.0:
-            raise HarError(f"{where}: covariances must be positive definite")
         if not math.isfinite(self.duration_s) or not 0.0 < self.duration_s <= 600.0:
             raise HarError(f"{where}: duration_s must be in (0, 600] s, got {self.duration_s}")
         if not math.isfinite(self.threshold) or self.threshold <= 0.0:

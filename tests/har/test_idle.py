@@ -44,6 +44,7 @@ def test_far_rows_have_finite_distances() -> None:
         (np.array([0.7]), np.zeros((1, 6)), np.eye(6)[None], 0.0, "sum to 1"),
         (np.ones(1), np.full((1, 6), np.nan), np.eye(6)[None], 0.0, "must be finite"),
         (np.ones(1), np.zeros((1, 6)), -np.eye(6)[None], 0.0, "positive definite"),
+        (np.ones(1), np.zeros((1, 6)), (np.eye(6) + np.eye(6, k=1))[None], 0.0, "symmetric"),
         (np.ones(1), np.zeros((1, 6)), np.eye(6)[None], math.nan, "margin must be >= 0"),
         (np.empty(0), np.zeros((0, 6)), np.zeros((0, 6, 6)), 0.0, "weights must have shape"),
     ],

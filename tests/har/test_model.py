@@ -31,6 +31,7 @@ def model(label: str = "wave", steps: int = 10, **changes) -> GestureModel:
         ({"covariance": np.zeros((9, 6, 6))}, "covariance must have shape"),
         ({"mean": np.full((10, 6), np.nan)}, "finite"),
         ({"covariance": np.tile(-np.eye(6), (10, 1, 1))}, "positive definite"),
+        ({"covariance": np.tile(np.eye(6) + np.eye(6, k=1), (10, 1, 1))}, "symmetric"),
         (
             {
                 "covariance": np.tile(
