@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -15,8 +16,10 @@ from support.demo import run_demo
 from support.router import wait_for
 from tandem.bus import Bus
 from tandem.config import BusConfig
+from tandem.human import HAND
+from tandem.human.handover_film import handover_task
 from tandem.inject import inject_gesture
-from tandem.messages import TOPICS
+from tandem.messages import TOPICS, WorldObjects
 
 Run = tuple[dict, list[object]]
 """A demo's summary, and the controller's separations from the person seen meanwhile."""
@@ -143,6 +146,44 @@ def test_the_table_assembly_with_and_without_the_person(
         assert seated[leg]["attached_to"] == "tabletop", seated
         assert seated[leg]["driven"] == pytest.approx(fraction, abs=1e-6), seated
     assert summary["object_positions"]["tabletop"] == pytest.approx([0.78, 0.0, -0.19], abs=0.01)
+
+
+@pytest.mark.slow
+def test_the_robot_hands_a_leg_to_the_person(tmp_path: Path) -> None:
+    """The table task with the robot's own ways for leg 1 made dear (as the handover film
+    runs it): the left arm brings leg 1 to the middle pose and hands it over at the person's
+    hand; the person takes it, seats it and screws it in. Watched on ``world/objects``: the
+    leg goes from the gripper straight to the hand (never free in between, so never dropped),
+    and is free again only once seated on the tabletop, where it stays."""
+    holders: list[tuple[str | None, str | None]] = []
+
+    def watch_leg1(config: BusConfig) -> None:
+        def seen(world: WorldObjects, key: str) -> None:
+            leg = next(pose for pose in world.objects if pose.name == "leg1")
+            if not holders or holders[-1] != (leg.held_by, leg.attached_to):
+                holders.append((leg.held_by, leg.attached_to))
+
+        with Bus("leg1", config) as bus:
+            bus.subscribe(TOPICS.world_objects, seen)
+            threading.Event().wait(400.0)
+
+    code, summary, log = run_demo(
+        tmp_path,
+        *("--task", str(handover_task(tmp_path)), "--backend", "kinematic"),
+        *("--human-sequence", "ScrewLeg1"),
+        during=watch_leg1,
+    )
+    assert code == 0, log[-4000:]
+    assert summary["solved"] is True
+    assert summary["plan_executed"] == ["h0", "h1", "h4_human", "h7", "h31"]
+    handovers = [c for c in summary["robot_commands"] if c["command"] == "handover"]
+    assert [c["status"] for c in handovers] == ["succeeded"], summary["robot_commands"]
+    assert summary["objects_seated"]["leg1"] == {"attached_to": "tabletop", "driven": 1.0}
+    gripper = next(holder for holder, _ in holders if holder and holder != HAND)
+    # taken up, handed over, seated; then held again at its handle to screw it in
+    assert holders[:4] == [(None, None), (gripper, None), (HAND, None), (None, "tabletop")], holders
+    assert all(attached == "tabletop" for _, attached in holders[3:]), holders
+    assert holders[-1] == (None, "tabletop"), holders
 
 
 @pytest.mark.slow
