@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from support.bus import health
 from support.demo import run_demo
@@ -20,6 +21,7 @@ from tandem.human import HAND
 from tandem.human.handover_film import handover_task
 from tandem.inject import inject_gesture
 from tandem.messages import TOPICS, WorldObjects
+from tandem.planner import find_task
 
 Run = tuple[dict, list[object]]
 """A demo's summary, and the controller's separations from the person seen meanwhile."""
@@ -184,6 +186,44 @@ def test_the_robot_hands_a_leg_to_the_person(tmp_path: Path) -> None:
     assert holders[:4] == [(None, None), (gripper, None), (HAND, None), (None, "tabletop")], holders
     assert all(attached == "tabletop" for _, attached in holders[3:]), holders
     assert holders[-1] == (None, "tabletop"), holders
+
+
+@pytest.mark.slow
+def test_the_person_hands_a_leg_to_the_robot(tmp_path: Path) -> None:
+    """The four-leg table with leg 1's other ways made dear: the left arm waits at the middle
+    pose (h21); the person picks leg 1 up and hands it over there (h25_human: the robot's
+    ``handover`` from the person); the arm connects it (h3). The leg goes from the hand
+    straight to the gripper, and ends seated on the tabletop."""
+    task = yaml.safe_load(find_task("table4").read_text())
+    for hyperarc in task["hyperarcs"]:
+        if hyperarc["name"] in ("h1", "h2", "h5_human"):
+            hyperarc["cost"] = 10
+    path = tmp_path / "table4.yaml"
+    path.write_text(yaml.safe_dump(task, sort_keys=False))
+    holders: list[str | None] = []
+
+    def watch_leg1(config: BusConfig) -> None:
+        def seen(world: WorldObjects, key: str) -> None:
+            holder = next(pose.held_by for pose in world.objects if pose.name == "leg1")
+            if not holders or holders[-1] != holder:
+                holders.append(holder)
+
+        with Bus("leg1", config) as bus:
+            bus.subscribe(TOPICS.world_objects, seen)
+            threading.Event().wait(400.0)
+
+    code, summary, log = run_demo(
+        tmp_path,
+        *("--task", str(path), "--backend", "kinematic", "--human-sequence", "PickUpLeg1"),
+        during=watch_leg1,
+    )
+    assert code == 0, log[-4000:]
+    assert summary["solved"] is True
+    assert summary["plan_executed"][:4] == ["h0", "h21", "h25_human", "h3"], summary
+    handovers = [c for c in summary["robot_commands"] if c["command"] == "handover"]
+    assert [c["status"] for c in handovers] == ["succeeded"], summary["robot_commands"]
+    assert holders == [None, HAND, "left_gripper", None], holders
+    assert summary["objects_seated"]["leg1"]["attached_to"] == "tabletop", summary
 
 
 @pytest.mark.slow

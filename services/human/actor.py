@@ -57,6 +57,10 @@ HANDOVER_SETTLE_S = 1.0
 """How long the hand keeps still after the hold changed hands, before it withdraws [s]."""
 MAX_LEAN_M = 0.25
 """Furthest the shoulder leans (or the person steps) towards a target out of reach [m]."""
+PRESENT_ROLLS = np.linspace(-1.2, 1.2, 25)
+"""The forearm rolls [rad] a hand presenting an object to the robot chooses among."""
+PRESENT_RAISED = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+"""The elbow raises it chooses among."""
 OVER_WORK = (0.12, 0.08, 0.42)
 """Where the shoulder goes to drive with a tool: above the work, towards the person and the
 acting side (x, y times the side, z) [m], so the forearm points down along the tool."""
@@ -168,6 +172,7 @@ class Actor:
         self.nontask: list[tuple[float, float]] = []  # non-task motions, (start, end) [s]
         self.held: str | None = None
         self.held_offset = np.array([0.0, 0.0, -GRASP_ABOVE_M])
+        self.held_in_wrist: tuple[np.ndarray, np.ndarray] | None = None  # rotation, origin
         self.now = start
         self.action = ""
         self._steps: Step | None = None
@@ -330,11 +335,21 @@ class Actor:
         yield Wait(self.now + GRASP_PAUSE_S / self.style.speed)  # the fingers close
         held = yield Wait(self.now + HOLD_WAIT_S, lambda: self.view.held_by(name) == HAND)
         if held:
-            self.held = name
-            self.held_offset = self.view.position(name) - self.hand.end[:3]
+            self._hold(name)
         else:
             log.info("%s: not held %.1f s after closing the hand", name, HOLD_WAIT_S)
         yield from self._move(self.carry, 0.03, roll=CARRY_ROLL * self.style.amplitude)
+
+    def _hold(self, name: str) -> None:
+        """The hand holds ``name`` from now on, as it lies in the hand now."""
+        self.held = name
+        self.held_offset = self.view.position(name) - self.hand.end[:3]
+        wrist = self.sample(np.array([self.now])).arm
+        rotation = wrist.rotation[0]
+        self.held_in_wrist = (
+            rotation.T @ self.view.rotation(name),
+            rotation.T @ (self.view.position(name) - wrist.wrist[0]),
+        )
 
     def _put(self, name: str, place: Callable[[], np.ndarray]) -> Step:
         """Carries ``name`` so that its origin comes to ``place()``."""
@@ -348,7 +363,7 @@ class Actor:
         yield Wait(self.now + RELEASE_PAUSE_S / self.style.speed)  # the fingers open
         if name is not None:
             yield Wait(self.now + 1.0, lambda: self.view.held_by(name) != HAND)
-        self.held = None
+        self.held, self.held_in_wrist = None, None
         self._change(object=None)
         yield from self._move(self.rest, WITHDRAW_LIFT_M, roll=0.0)
 
@@ -428,18 +443,14 @@ class Actor:
         held = yield Wait(self.now + RECEIVE_WAIT_S, lambda: self.view.held_by(name) == HAND)
         if not held:
             log.warning("%s: the gripper did not let go within %.0f s", name, RECEIVE_WAIT_S)
-        self.held = name
-        self.held_offset = self.view.position(name) - self.hand.end[:3]
+        self._hold(name)
         yield Wait(self.now + HANDOVER_SETTLE_S)
         yield from self._move(self.carry, 0.02, roll=0.3 * self.style.amplitude, slow=1.5)
 
     def _give(self, name: str) -> Step:
         self._change(object=name)
-        side = self.body.side
-        present = reachable(
-            self.body, self.shoulder, self.shoulder + np.array([-0.45, -0.12 * side, -0.18])
-        )
-        yield from self._move(present, 0.03, roll=0.2)
+        palm, roll, raised = self._presentation(name)
+        yield from self._move(palm, 0.03, roll=roll, raised=raised)
         taken = yield Wait(self.now + RECEIVE_WAIT_S, lambda: self.view.held_by_gripper(name))
         if not taken:
             log.warning("%s: no gripper took it within %.0f s", name, RECEIVE_WAIT_S)
@@ -447,6 +458,40 @@ class Actor:
             return
         yield Wait(self.now + 0.3)
         yield from self._let_go(name)
+
+    def _presentation(self, name: str) -> tuple[np.ndarray, float, float]:
+        """How the hand presents held ``name`` to the robot: (palm [m], forearm roll [rad],
+        elbow raised in [0, 1]). The object's grasp point nearest the robot's middle pose
+        (the ``handover`` pose nearest the object, where the gripper waits) comes to that
+        pose, leaning if need be, and the object is turned as near as the forearm's roll and
+        the elbow allow to how it first lay (for a gripper coming from above, as from the
+        table). In a cell without a middle pose or a grasp point: in front of the body."""
+        local = self.view.grasp_points.get(name, ())
+        middles = self.view.handover_points
+        if not (local and middles and self.held == name and self.held_in_wrist is not None):
+            ahead = np.array([-0.45, -0.12 * self.body.side, -0.18])
+            return reachable(self.body, self.shoulder, self.shoulder + ahead), 0.2, 0.0
+        here = self.view.position(name)
+        middle = min(middles, key=lambda point: float(np.linalg.norm(point - here)))
+        grasps = self.view.grasp_points_of(name)
+        nearest = min(range(len(grasps)), key=lambda k: float(np.linalg.norm(grasps[k] - middle)))
+        in_wrist, origin = self.held_in_wrist
+        grasp = origin + in_wrist @ np.asarray(local[nearest], dtype=float)  # wrist frame
+        rolls = np.repeat(PRESENT_ROLLS, len(PRESENT_RAISED))
+        raised = np.tile(PRESENT_RAISED, len(PRESENT_ROLLS))
+        palm = np.repeat(middle[None], len(rolls), axis=0)
+        for _ in range(3):  # the palm such that the grasp point comes to the middle pose
+            shoulder = np.array([self.shoulder + self._lean_for(p) for p in palm])
+            pairs = zip(shoulder, palm, strict=True)
+            palm = np.array([reachable(self.body, at, point) for at, point in pairs])
+            arm = arm_pose(self.body, shoulder, palm, rolls, raised)
+            points = arm.wrist + np.einsum("nij,j->ni", arm.rotation, grasp)
+            palm = palm + (middle - points)
+        up = in_wrist @ self.view.first_rotation(name)[2]  # its first vertical, in the wrist
+        upright = np.einsum("nij,j->ni", arm.rotation, up)[:, 2]
+        miss = np.linalg.norm(middle - points, axis=1)
+        best = int(np.argmin(np.arccos(np.clip(upright, -1.0, 1.0)) + 10.0 * miss))
+        return palm[best], float(rolls[best]), float(raised[best])
 
     def _strokes(self, strokes: int, point: np.ndarray, turned: str | None) -> Step:
         """Up to ``strokes`` turns of the forearm about the line through ``point`` along it,

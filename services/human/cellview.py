@@ -57,6 +57,8 @@ class CellView:
         self.first: dict[str, ObjectPose] = dict(self.objects)
         self.seats: dict[str, Seat] = {seat.name: seat for seat in seats}
         self.grippers: tuple[str, ...] = ()
+        self.handover_points: tuple[np.ndarray, ...] = ()
+        self.grasp_points: dict[str, tuple[tuple[float, float, float], ...]] = {}
         self.stamp = -1.0
 
     def on_objects(self, message: WorldObjects) -> None:
@@ -69,9 +71,17 @@ class CellView:
             self.first.setdefault(item.name, item)
 
     def on_description(self, description: BackendDescription) -> None:
-        """Takes the backend's seats and grippers."""
+        """Takes the backend's seats, grippers, grasp points and the positions of its
+        ``handover`` poses (the middle pose, where a gripper waits for what the person
+        hands it)."""
         self.seats.update({seat.name: seat for seat in description.seats})
         self.grippers = description.grippers
+        self.grasp_points = dict(description.grasp_points)
+        self.handover_points = tuple(
+            np.asarray(pose[:3], dtype=float)
+            for name, pose in sorted(description.named_poses.items())
+            if name.rpartition("/")[2] == "handover"
+        )
 
     def check(self, objects: set[str], seats: set[str]) -> None:
         """Raises :class:`CellLacksError` naming the objects and seats the cell lacks."""
@@ -96,6 +106,20 @@ class CellView:
         """Where ``point`` [m, in object ``name``'s body frame] is now [m, world]."""
         pose = self._object(name)
         return np.asarray(pose.position) + _rotation(pose.orientation).apply(np.asarray(point))
+
+    def rotation(self, name: str) -> np.ndarray:
+        """How object ``name`` is turned now: its rotation matrix in the world frame."""
+        return _rotation(self._object(name).orientation).as_matrix()
+
+    def first_rotation(self, name: str) -> np.ndarray:
+        """How object ``name`` was turned when first seen (its rotation matrix)."""
+        self._object(name)
+        return _rotation(self.first[name].orientation).as_matrix()
+
+    def grasp_points_of(self, name: str) -> tuple[np.ndarray, ...]:
+        """Where a gripper may grasp object ``name`` now [m, world]; none if it has no grasp
+        point."""
+        return tuple(self.tool_point(name, point) for point in self.grasp_points.get(name, ()))
 
     def held_by(self, name: str) -> str | None:
         """Who holds object ``name``."""

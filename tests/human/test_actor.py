@@ -107,6 +107,25 @@ def test_a_handover_both_ways(cell: OfflineCell) -> None:
     assert [p.gesture for p in actor.performed] == [None, None]
 
 
+def test_an_object_is_handed_to_the_waiting_gripper_as_it_lay(cell: OfflineCell) -> None:
+    """Handing an object to the robot, the person brings its grasp point to the middle pose
+    (where the gripper waits), turned as it lay on the table, so that a gripper coming from
+    above takes it as it would from the table."""
+    actor = Actor(draw_person(11), cell.view(), seed=1, start=0.0)
+    middle = actor.shoulder + np.array([-0.45, -0.05 * actor.body.side, -0.12])
+    actor.view.handover_points = (middle,)
+    actor.view.grasp_points = {"screwdriver": ((0.0, 0.0, 0.02),)}
+    run(actor, cell, [("PickUp", (Primitive("take", "screwdriver"),))], until_s=30.0)
+    assert actor.held == "screwdriver"
+    cell.accept("screwdriver", take_after_s=60.0)  # the gripper waits: the pose can be seen
+    run(actor, cell, [("Give", (Primitive("give", "screwdriver"),))], until_s=8.0)
+    (grasp,) = actor.view.grasp_points_of("screwdriver")
+    assert np.linalg.norm(grasp - middle) < 0.02, (grasp, middle)
+    first_up = actor.view.first_rotation("screwdriver")[2]  # the world's z, in the object
+    up = actor.view.rotation("screwdriver") @ first_up
+    assert np.degrees(np.arccos(up[2])) < 8.0, up
+
+
 def test_idling_fidgets_and_the_same_seed_gives_the_same_session() -> None:
     first = record_session(12, "idle", 3, duration_s=30.0, nontask_per_min=6.0)
     again = record_session(12, "idle", 3, duration_s=30.0, nontask_per_min=6.0)
