@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 import math
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ import yaml
 from support.bus import health
 from support.demo import run_demo
 from support.router import wait_for
+from tandem.baxter import GRIPPERS
 from tandem.bus import Bus
 from tandem.config import BusConfig
 from tandem.human import HAND
@@ -150,6 +152,27 @@ def test_the_table_assembly_with_and_without_the_person(
     assert summary["object_positions"]["tabletop"] == pytest.approx([0.78, 0.0, -0.19], abs=0.01)
 
 
+Holding = tuple[str | None, str | None]
+"""Who holds an object, and what it is fastened to."""
+
+
+def watching(name: str, holdings: list[Holding]) -> Callable[[BusConfig], None]:
+    """A ``during`` of :func:`run_demo` that appends to ``holdings`` every change of who holds
+    object ``name`` and what it is fastened to, as ``world/objects`` says."""
+
+    def watch(config: BusConfig) -> None:
+        def seen(world: WorldObjects, key: str) -> None:
+            pose = next(pose for pose in world.objects if pose.name == name)
+            if not holdings or holdings[-1] != (pose.held_by, pose.attached_to):
+                holdings.append((pose.held_by, pose.attached_to))
+
+        with Bus(f"watch-{name}", config) as bus:
+            bus.subscribe(TOPICS.world_objects, seen)
+            threading.Event().wait(400.0)
+
+    return watch
+
+
 @pytest.mark.slow
 def test_the_robot_hands_a_leg_to_the_person(tmp_path: Path) -> None:
     """The table task with the robot's own ways for leg 1 made dear (as the handover film
@@ -157,23 +180,12 @@ def test_the_robot_hands_a_leg_to_the_person(tmp_path: Path) -> None:
     hand; the person takes it, seats it and screws it in. Watched on ``world/objects``: the
     leg goes from the gripper straight to the hand (never free in between, so never dropped),
     and is free again only once seated on the tabletop, where it stays."""
-    holders: list[tuple[str | None, str | None]] = []
-
-    def watch_leg1(config: BusConfig) -> None:
-        def seen(world: WorldObjects, key: str) -> None:
-            leg = next(pose for pose in world.objects if pose.name == "leg1")
-            if not holders or holders[-1] != (leg.held_by, leg.attached_to):
-                holders.append((leg.held_by, leg.attached_to))
-
-        with Bus("leg1", config) as bus:
-            bus.subscribe(TOPICS.world_objects, seen)
-            threading.Event().wait(400.0)
-
+    holders: list[Holding] = []
     code, summary, log = run_demo(
         tmp_path,
         *("--task", str(handover_task(tmp_path)), "--backend", "kinematic"),
         *("--human-sequence", "ScrewLeg1"),
-        during=watch_leg1,
+        during=watching("leg1", holders),
     )
     assert code == 0, log[-4000:]
     assert summary["solved"] is True
@@ -181,9 +193,9 @@ def test_the_robot_hands_a_leg_to_the_person(tmp_path: Path) -> None:
     handovers = [c for c in summary["robot_commands"] if c["command"] == "handover"]
     assert [c["status"] for c in handovers] == ["succeeded"], summary["robot_commands"]
     assert summary["objects_seated"]["leg1"] == {"attached_to": "tabletop", "driven": 1.0}
-    gripper = next(holder for holder, _ in holders if holder and holder != HAND)
     # taken up, handed over, seated; then held again at its handle to screw it in
-    assert holders[:4] == [(None, None), (gripper, None), (HAND, None), (None, "tabletop")], holders
+    gripper = (GRIPPERS["left"], None)
+    assert holders[:4] == [(None, None), gripper, (HAND, None), (None, "tabletop")], holders
     assert all(attached == "tabletop" for _, attached in holders[3:]), holders
     assert holders[-1] == (None, "tabletop"), holders
 
@@ -200,29 +212,19 @@ def test_the_person_hands_a_leg_to_the_robot(tmp_path: Path) -> None:
             hyperarc["cost"] = 10
     path = tmp_path / "table4.yaml"
     path.write_text(yaml.safe_dump(task, sort_keys=False))
-    holders: list[str | None] = []
-
-    def watch_leg1(config: BusConfig) -> None:
-        def seen(world: WorldObjects, key: str) -> None:
-            holder = next(pose.held_by for pose in world.objects if pose.name == "leg1")
-            if not holders or holders[-1] != holder:
-                holders.append(holder)
-
-        with Bus("leg1", config) as bus:
-            bus.subscribe(TOPICS.world_objects, seen)
-            threading.Event().wait(400.0)
-
+    holders: list[Holding] = []
     code, summary, log = run_demo(
         tmp_path,
         *("--task", str(path), "--backend", "kinematic", "--human-sequence", "PickUpLeg1"),
-        during=watch_leg1,
+        during=watching("leg1", holders),
     )
     assert code == 0, log[-4000:]
     assert summary["solved"] is True
     assert summary["plan_executed"][:4] == ["h0", "h21", "h25_human", "h3"], summary
     handovers = [c for c in summary["robot_commands"] if c["command"] == "handover"]
     assert [c["status"] for c in handovers] == ["succeeded"], summary["robot_commands"]
-    assert holders == [None, HAND, "left_gripper", None], holders
+    gripper = (GRIPPERS["left"], None)
+    assert holders == [(None, None), (HAND, None), gripper, (None, "tabletop")], holders
     assert summary["objects_seated"]["leg1"]["attached_to"] == "tabletop", summary
 
 
