@@ -173,6 +173,22 @@ def watching(name: str, holdings: list[Holding]) -> Callable[[BusConfig], None]:
     return watch
 
 
+def run_a_handover(tmp_path: Path, task: Path, sequence: str) -> tuple[dict, list[Holding]]:
+    """A kinematic demo of ``task`` with one handover (it must succeed, and solve the task),
+    watching leg 1: the summary, and the leg's holdings."""
+    holders: list[Holding] = []
+    code, summary, log = run_demo(
+        tmp_path,
+        *("--task", str(task), "--backend", "kinematic", "--human-sequence", sequence),
+        during=watching("leg1", holders),
+    )
+    assert code == 0, log[-4000:]
+    assert summary["solved"] is True
+    handovers = [c for c in summary["robot_commands"] if c["command"] == "handover"]
+    assert [c["status"] for c in handovers] == ["succeeded"], summary["robot_commands"]
+    return summary, holders
+
+
 @pytest.mark.slow
 def test_the_robot_hands_a_leg_to_the_person(tmp_path: Path) -> None:
     """The table task with the robot's own ways for leg 1 made dear (as the handover film
@@ -180,18 +196,8 @@ def test_the_robot_hands_a_leg_to_the_person(tmp_path: Path) -> None:
     hand; the person takes it, seats it and screws it in. Watched on ``world/objects``: the
     leg goes from the gripper straight to the hand (never free in between, so never dropped),
     and is free again only once seated on the tabletop, where it stays."""
-    holders: list[Holding] = []
-    code, summary, log = run_demo(
-        tmp_path,
-        *("--task", str(handover_task(tmp_path)), "--backend", "kinematic"),
-        *("--human-sequence", "ScrewLeg1"),
-        during=watching("leg1", holders),
-    )
-    assert code == 0, log[-4000:]
-    assert summary["solved"] is True
+    summary, holders = run_a_handover(tmp_path, handover_task(tmp_path), "ScrewLeg1")
     assert summary["plan_executed"] == ["h0", "h1", "h4_human", "h7", "h31"]
-    handovers = [c for c in summary["robot_commands"] if c["command"] == "handover"]
-    assert [c["status"] for c in handovers] == ["succeeded"], summary["robot_commands"]
     assert summary["objects_seated"]["leg1"] == {"attached_to": "tabletop", "driven": 1.0}
     # taken up, handed over, seated; then held again at its handle to screw it in
     gripper = (GRIPPERS["left"], None)
@@ -212,17 +218,8 @@ def test_the_person_hands_a_leg_to_the_robot(tmp_path: Path) -> None:
             hyperarc["cost"] = 10
     path = tmp_path / "table4.yaml"
     path.write_text(yaml.safe_dump(task, sort_keys=False))
-    holders: list[Holding] = []
-    code, summary, log = run_demo(
-        tmp_path,
-        *("--task", str(path), "--backend", "kinematic", "--human-sequence", "PickUpLeg1"),
-        during=watching("leg1", holders),
-    )
-    assert code == 0, log[-4000:]
-    assert summary["solved"] is True
+    summary, holders = run_a_handover(tmp_path, path, "PickUpLeg1")
     assert summary["plan_executed"][:4] == ["h0", "h21", "h25_human", "h3"], summary
-    handovers = [c for c in summary["robot_commands"] if c["command"] == "handover"]
-    assert [c["status"] for c in handovers] == ["succeeded"], summary["robot_commands"]
     gripper = (GRIPPERS["left"], None)
     assert holders == [(None, None), (HAND, None), gripper, (None, "tabletop")], holders
     assert summary["objects_seated"]["leg1"]["attached_to"] == "tabletop", summary
