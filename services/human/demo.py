@@ -92,6 +92,7 @@ class Timeline:
     _last_gesture_at: float | None = None
     _run_start: tuple[float, float] | None = None  # (wall [s], clock [s])
     _lock: threading.Lock = field(default_factory=threading.Lock)
+    _early_feedback: dict[str, RobotFeedback] = field(default_factory=dict)  # by command id
     output: TextIO | None = None
 
     def note(self, who: str, what: str) -> None:
@@ -149,14 +150,22 @@ class Timeline:
         if self._last_gesture_at is not None and now - self._last_gesture_at < CAUSED_WITHIN_S:
             self.gesture_to_command_ms.append((now - self._last_gesture_at) * 1000.0)
             self._last_gesture_at = None
-        self.commands.setdefault(command.id, {"command": command.command, "status": "sent"})
+        with self._lock:
+            self.commands.setdefault(command.id, {"command": command.command, "status": "sent"})
+            early = self._early_feedback.pop(command.id, None)
         target = command.pose or command.object or ""
         self.note("robot", f"{command.command} {command.arm} {target}".rstrip())
+        if early is not None:
+            self.on_feedback(early, key)
 
     def on_feedback(self, feedback: RobotFeedback, key: str) -> None:
-        entry = self.commands.get(feedback.id)
-        if entry is None:
-            return
+        """Takes a command's feedback; feedback heard before its command (the two come from
+        different publishers, and their order here is not guaranteed) waits for it."""
+        with self._lock:
+            entry = self.commands.get(feedback.id)
+            if entry is None:
+                self._early_feedback[feedback.id] = feedback
+                return
         entry["status"] = feedback.status
         if feedback.reason:
             entry["reason"] = feedback.reason
