@@ -148,10 +148,18 @@ def test_query_one_gives_the_reply_or_says_why_there_is_none(router: Router, ech
         liar.undeclare()
 
 
+def watch_the_echo(bus: Bus) -> threading.Event:
+    """Watches the echo's liveliness: returns the event set once its token is gone, after the
+    watch has seen it (a kill before the watch is in place would go unseen)."""
+    seen, gone = threading.Event(), threading.Event()
+    bus.watch_alive(lambda name, alive: (seen if alive else gone).set() if name == "echo" else None)
+    assert seen.wait(10.0), "the echo's liveliness token was never seen"
+    return gone
+
+
 def test_liveliness_is_lost_on_sigkill(router: Router, echo) -> None:
-    gone = threading.Event()
     with Bus("test", router.config) as bus:
-        bus.watch_alive(lambda name, alive: gone.set() if name == "echo" and not alive else None)
+        gone = watch_the_echo(bus)
         echo.send_signal(signal.SIGKILL)
         killed = time.monotonic()
         assert gone.wait(2.0), "liveliness token of a killed process stayed"
@@ -160,9 +168,8 @@ def test_liveliness_is_lost_on_sigkill(router: Router, echo) -> None:
 
 
 def test_frozen_process_is_dropped_within_the_lease(router: Router, echo) -> None:
-    gone = threading.Event()
     with Bus("test", router.config) as bus:
-        bus.watch_alive(lambda name, alive: gone.set() if name == "echo" and not alive else None)
+        gone = watch_the_echo(bus)
         echo.send_signal(signal.SIGSTOP)
         frozen = time.monotonic()
         try:
